@@ -1,0 +1,376 @@
+"""Episode metrics: pure functions over a recorded trajectory of the TRUE state.
+
+Every function takes plain numpy arrays and never sees the noisy measurement. Conventions:
+
+* ``t`` (T,) [s], strictly increasing sample times ``t_0 < t_1 < ... < t_{T-1}``.
+* ``eta`` (T, 3) true pose ``[x, y, psi]`` [m, m, rad] at ``t_k``; ``eta_d`` (T, 3) the reference at ``t_k``.
+* ``tau`` (T, 3) applied thrust [N, N, N m]; ``tau[k]`` is the thrust held over ``(t_{k-1}, t_k]`` (zero
+  order hold, the sample the env reports after the step that ends at ``t_k``); ``tau[0]`` is the thrust
+  before the first interval (zero after a reset) and only enters the thrust *variation*.
+* ``tau_max`` (3,) thrust limits [N, N, N m].
+* Continuous signals (errors) are integrated with the trapezoidal rule
+  ``int_0^T f dt ~= sum_k (f_k + f_{k+1}) / 2 * (t_{k+1} - t_k)``, exact for piecewise-linear ``f``;
+  the zero-order-held thrust is integrated exactly as ``sum_{k>=1} f_k (t_k - t_{k-1})``.
+
+Errors: horizontal position error ``e_p(t) = ||p(t) - p_d(t)||_2`` with ``p = (x, y)``; heading error
+``e_psi(t) = wrap(psi(t) - psi_d(t))`` in ``[-pi, pi)``.
+
+A NaN or inf in the inputs propagates into the metrics that use it (it is never silently dropped):
+the runner reports such an episode as failed and the statistics exclude it from averages.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "METRIC_NAMES",
+    "drift_off",
+    "episode_metrics",
+    "estimation_errors",
+    "heading_error",
+    "iae",
+    "integrate",
+    "max_abs",
+    "position_error",
+    "rms",
+    "setpoint_change_times",
+    "settling_time",
+    "settling_times",
+    "thrust_use",
+    "thrust_variation",
+    "watch_circle_fraction",
+    "wrap_angle",
+]
+
+
+# --------------------------------------------------------------------------------------------------
+# helpers
+def _as_t(t: Any) -> np.ndarray:
+    t = np.asarray(t, dtype=np.float64)
+    if t.ndim != 1 or t.size < 2:
+        raise ValueError(f"t must be a 1-D array with at least 2 samples, got shape {t.shape}")
+    dt = np.diff(t)
+    if np.all(np.isfinite(t)) and np.any(dt <= 0.0):
+        raise ValueError("t must be strictly increasing")
+    return t
+
+
+def _as_series(name: str, a: Any, n: int, width: int | None = 3) -> np.ndarray:
+    a = np.asarray(a, dtype=np.float64)
+    want = (n,) if width is None else (n, width)
+    if a.shape != want:
+        raise ValueError(f"{name} must have shape {want}, got {a.shape}")
+    return a
+
+
+def wrap_angle(a: Any) -> np.ndarray:
+    """Wrap angles to ``[-pi, pi)``: ``wrap(a) = (a + pi) mod 2 pi - pi`` [rad]."""
+    a = np.asarray(a, dtype=np.float64)
+    return np.mod(a + np.pi, 2.0 * np.pi) - np.pi
+
+
+def integrate(t: Any, f: Any) -> float:
+    """Trapezoidal time integral ``int f dt ~= sum_k (f_k + f_{k+1}) (t_{k+1} - t_k) / 2`` [unit(f) s]."""
+    t = _as_t(t)
+    f = _as_series("f", f, t.size, None)
+    return float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(t)))
+
+
+def position_error(eta: Any, eta_d: Any) -> np.ndarray:
+    """Horizontal position error ``e_p = sqrt((x - x_d)^2 + (y - y_d)^2)`` [m], shape (T,)."""
+    eta = np.asarray(eta, dtype=np.float64)
+    eta_d = np.asarray(eta_d, dtype=np.float64)
+    if eta.shape != eta_d.shape or eta.ndim != 2 or eta.shape[1] != 3:
+        raise ValueError(f"eta and eta_d must both have shape (T, 3), got {eta.shape} and {eta_d.shape}")
+    return np.hypot(eta[:, 0] - eta_d[:, 0], eta[:, 1] - eta_d[:, 1])
+
+
+def heading_error(eta: Any, eta_d: Any) -> np.ndarray:
+    """Heading error ``e_psi = wrap(psi - psi_d)`` in ``[-pi, pi)`` [rad], shape (T,)."""
+    eta = np.asarray(eta, dtype=np.float64)
+    eta_d = np.asarray(eta_d, dtype=np.float64)
+    if eta.shape != eta_d.shape or eta.ndim != 2 or eta.shape[1] != 3:
+        raise ValueError(f"eta and eta_d must both have shape (T, 3), got {eta.shape} and {eta_d.shape}")
+    return wrap_angle(eta[:, 2] - eta_d[:, 2])
+
+
+# --------------------------------------------------------------------------------------------------
+# error statistics
+def rms(t: Any, e: Any) -> float:
+    """Time-weighted root mean square ``RMS(e) = sqrt( int_{t_0}^{t_end} e^2 dt / (t_end - t_0) )``."""
+    t = _as_t(t)
+    e = _as_series("e", e, t.size, None)
+    return float(np.sqrt(integrate(t, e * e) / (t[-1] - t[0])))
+
+
+def iae(t: Any, e: Any) -> float:
+    """Integral of the absolute error ``IAE(e) = int_{t_0}^{t_end} |e| dt`` [unit(e) s]."""
+    t = _as_t(t)
+    e = _as_series("e", e, t.size, None)
+    return integrate(t, np.abs(e))
+
+
+def max_abs(e: Any) -> float:
+    """Maximum absolute error ``max_k |e_k|`` (NaN if any sample is NaN)."""
+    e = np.asarray(e, dtype=np.float64)
+    if e.size == 0:
+        raise ValueError("max_abs of an empty array")
+    if np.any(np.isnan(e)):
+        return float("nan")
+    return float(np.max(np.abs(e)))
+
+
+def watch_circle_fraction(t: Any, e_p: Any, radius: float) -> float:
+    """Fraction of time inside the watch circle, ``(1/(t_end - t_0)) int 1[e_p(t) <= R] dt`` in [0, 1].
+
+    The indicator is taken as held over each sample interval from its right end:
+    ``sum_{k>=1} 1[e_p(t_k) <= R] (t_k - t_{k-1}) / (t_end - t_0)`` (the initial sample does not count,
+    so a vessel that starts outside and stays inside afterwards scores 1). NaN if any error is NaN.
+    """
+    t = _as_t(t)
+    e_p = _as_series("e_p", e_p, t.size, None)
+    if not np.isfinite(radius) or radius <= 0.0:
+        raise ValueError(f"radius must be finite and > 0, got {radius}")
+    if np.any(np.isnan(e_p)):
+        return float("nan")
+    inside = (e_p[1:] <= radius).astype(np.float64)
+    return float(np.sum(inside * np.diff(t)) / (t[-1] - t[0]))
+
+
+# --------------------------------------------------------------------------------------------------
+# set-point changes and settling
+def setpoint_change_times(
+    t: Any, eta_d: Any, position_jump: float = 0.5, heading_jump: float = np.deg2rad(1.0)
+) -> np.ndarray:
+    """Times ``t_k`` at which the reference jumps: ``||p_d(t_k) - p_d(t_{k-1})|| > position_jump`` [m]
+    or ``|wrap(psi_d(t_k) - psi_d(t_{k-1}))| > heading_jump`` [rad].
+
+    A smooth low-speed trajectory moves far less than ``position_jump`` per sample and so has no
+    changes. ``t_0`` is never returned (see :func:`settling_times`, which adds it).
+    """
+    t = _as_t(t)
+    eta_d = _as_series("eta_d", eta_d, t.size)
+    dp = np.hypot(np.diff(eta_d[:, 0]), np.diff(eta_d[:, 1]))
+    dpsi = np.abs(wrap_angle(np.diff(eta_d[:, 2])))
+    jumps = (dp > position_jump) | (dpsi > heading_jump)
+    return t[1:][jumps]
+
+
+def settling_times(
+    t: Any,
+    e_p: Any,
+    e_psi: Any,
+    change_times: Sequence[float] | np.ndarray,
+    position_tol: float,
+    heading_tol: float,
+    include_start: bool = True,
+) -> np.ndarray:
+    """Settling time after each set-point change [s].
+
+    For a change at ``t_c`` whose segment ends at the next change ``t_n`` (or the end of the episode),
+    the vessel is *settled* at ``t`` when ``e_p(t) <= position_tol`` and ``|e_psi(t)| <= heading_tol``.
+    The settling time is
+
+        ``T_s = min { s >= 0 : settled for every sample t_k in [t_c + s, t_n) } ``,
+
+    evaluated on the samples (``T_s = t_j - t_c`` for the first sample ``t_j`` of the final settled run);
+    ``T_s = 0`` when settled from ``t_c`` on, and ``T_s = inf`` when the last sample of the segment is not
+    settled (never settled before the next change). With ``include_start`` the episode start ``t_0`` counts
+    as a change (the initial offset must be removed too). NaN errors in a segment give ``NaN``.
+    """
+    t = _as_t(t)
+    e_p = _as_series("e_p", e_p, t.size, None)
+    e_psi = _as_series("e_psi", e_psi, t.size, None)
+    changes = sorted({float(c) for c in np.asarray(change_times, dtype=np.float64).ravel()})
+    if include_start:
+        changes = sorted({float(t[0]), *changes})
+    changes = [c for c in changes if t[0] <= c <= t[-1]]
+    settled = (e_p <= position_tol) & (np.abs(e_psi) <= heading_tol)
+    bad = np.isnan(e_p) | np.isnan(e_psi)
+    out = np.empty(len(changes))
+    for i, tc in enumerate(changes):
+        t_next = changes[i + 1] if i + 1 < len(changes) else np.inf
+        seg = np.flatnonzero((t >= tc) & (t < t_next))
+        if seg.size == 0:  # a change exactly at the last sample with nothing after it
+            seg = np.flatnonzero(t >= tc)
+        if np.any(bad[seg]):
+            out[i] = np.nan
+            continue
+        s = settled[seg]
+        if not s[-1]:
+            out[i] = np.inf
+            continue
+        unsettled = np.flatnonzero(~s)
+        first = seg[0] if unsettled.size == 0 else seg[unsettled[-1] + 1]
+        out[i] = t[first] - tc
+    return out
+
+
+def settling_time(
+    t: Any,
+    e_p: Any,
+    e_psi: Any,
+    change_times: Sequence[float] | np.ndarray,
+    position_tol: float,
+    heading_tol: float,
+    include_start: bool = True,
+) -> float:
+    """Worst settling time ``max_c T_s(c)`` over the changes of :func:`settling_times` [s]
+    (``inf`` if any segment never settles, NaN if any is NaN)."""
+    ts = settling_times(t, e_p, e_psi, change_times, position_tol, heading_tol, include_start)
+    if ts.size == 0:
+        return 0.0
+    if np.any(np.isnan(ts)):
+        return float("nan")
+    return float(np.max(ts))
+
+
+# --------------------------------------------------------------------------------------------------
+# drift and thrust
+def drift_off(t: Any, eta: Any, window: tuple[float, float] | None = None) -> float:
+    """Drift-off: the largest horizontal displacement from the position held at the window start,
+
+        ``d = max_{t_a <= t_k <= t_b} ||p(t_k) - p(t_a')||``  [m],
+
+    with ``t_a'`` the first sample at or after ``t_a``. ``window = (t_a, t_b)`` is e.g. a DGPS outage;
+    ``None`` means the whole episode (displacement from the initial position). NaN if the window holds no
+    sample or a NaN.
+    """
+    t = _as_t(t)
+    eta = _as_series("eta", eta, t.size)
+    ta, tb = (t[0], t[-1]) if window is None else (float(window[0]), float(window[1]))
+    idx = np.flatnonzero((t >= ta) & (t <= tb))
+    if idx.size == 0:
+        return float("nan")
+    p = eta[idx, :2]
+    d = np.hypot(p[:, 0] - p[0, 0], p[:, 1] - p[0, 1])
+    return max_abs(d)
+
+
+def thrust_use(t: Any, tau: Any, tau_max: Any) -> float:
+    """Normalised thrust use ``U = int sum_i |tau_i(t)| / tau_max_i dt ~= sum_{k>=1} sum_i |tau_ik| /
+    tau_max_i (t_k - t_{k-1})`` [s] (zero-order hold; 3 (t_end - t_0) at full thrust in every DOF)."""
+    t = _as_t(t)
+    tau = _as_series("tau", tau, t.size)
+    tmax = np.asarray(tau_max, dtype=np.float64).reshape(3)
+    u = np.sum(np.abs(tau[1:]) / tmax, axis=1)
+    return float(np.sum(u * np.diff(t)))
+
+
+def thrust_variation(tau: Any, tau_max: Any) -> float:
+    """Normalised thrust variation (wear) ``V = int sum_i |d tau_i| / tau_max_i = sum_{k>=1} sum_i
+    |tau_ik - tau_i,k-1| / tau_max_i`` [-], the total variation of the held thrust (includes the first
+    change from ``tau[0]``)."""
+    tau = np.asarray(tau, dtype=np.float64)
+    if tau.ndim != 2 or tau.shape[1] != 3 or tau.shape[0] < 1:
+        raise ValueError(f"tau must have shape (T, 3), got {tau.shape}")
+    tmax = np.asarray(tau_max, dtype=np.float64).reshape(3)
+    return float(np.sum(np.abs(np.diff(tau, axis=0)) / tmax))
+
+
+def estimation_errors(t: Any, eta: Any, nu: Any | None, eta_hat: Any, nu_hat: Any | None) -> dict[str, float]:
+    """Observer estimation errors (true state minus estimate):
+
+    * ``est_position_rms = RMS(||p - p_hat||)`` [m],
+    * ``est_heading_rms = RMS(wrap(psi - psi_hat))`` [rad],
+    * ``est_velocity_rms = RMS(||(u, v) - (u_hat, v_hat)||)`` [m/s] and ``est_yaw_rate_rms = RMS(r - r_hat)``
+      [rad/s] when both ``nu`` and ``nu_hat`` are given,
+
+    with the time-weighted RMS of :func:`rms`.
+    """
+    t = _as_t(t)
+    eta = _as_series("eta", eta, t.size)
+    eta_hat = _as_series("eta_hat", eta_hat, t.size)
+    out = {
+        "est_position_rms": rms(t, position_error(eta, eta_hat)),
+        "est_heading_rms": rms(t, heading_error(eta, eta_hat)),
+    }
+    if nu is not None and nu_hat is not None:
+        nu = _as_series("nu", nu, t.size)
+        nu_hat = _as_series("nu_hat", nu_hat, t.size)
+        out["est_velocity_rms"] = rms(t, np.hypot(nu[:, 0] - nu_hat[:, 0], nu[:, 1] - nu_hat[:, 1]))
+        out["est_yaw_rate_rms"] = rms(t, nu[:, 2] - nu_hat[:, 2])
+    return out
+
+
+# --------------------------------------------------------------------------------------------------
+METRIC_NAMES: tuple[str, ...] = (
+    "pos_rms",
+    "pos_iae",
+    "pos_max",
+    "heading_rms",
+    "heading_iae",
+    "heading_max",
+    "settling_time",
+    "watch_fraction",
+    "drift_off",
+    "thrust_use",
+    "thrust_mean",
+    "thrust_variation",
+    "thrust_variation_rate",
+    "est_position_rms",
+    "est_heading_rms",
+    "est_velocity_rms",
+    "est_yaw_rate_rms",
+)
+"""Every key :func:`episode_metrics` may return (the ``est_*`` ones only for policies with an estimate)."""
+
+
+def episode_metrics(
+    t: Any,
+    eta: Any,
+    eta_d: Any,
+    tau: Any,
+    tau_max: Any,
+    *,
+    nu: Any | None = None,
+    eta_hat: Any | None = None,
+    nu_hat: Any | None = None,
+    watch_radius: float = 5.0,
+    settle_position_tol: float = 1.0,
+    settle_heading_tol: float = np.deg2rad(2.0),
+    change_times: Sequence[float] | np.ndarray | None = None,
+    drift_window: tuple[float, float] | None = None,
+) -> dict[str, float]:
+    """All metrics of one episode (keys :data:`METRIC_NAMES`; units in the single-metric docstrings).
+
+    ``pos_*``/``heading_*`` are :func:`rms`, :func:`iae`, :func:`max_abs` of ``e_p`` [m] and ``e_psi``
+    [rad]; ``settling_time`` is :func:`settling_time` [s] over ``change_times`` (detected from ``eta_d``
+    with :func:`setpoint_change_times` when None); ``watch_fraction`` is :func:`watch_circle_fraction`;
+    ``drift_off`` is :func:`drift_off` over ``drift_window``; ``thrust_use`` is :func:`thrust_use` [s] and
+    ``thrust_mean = thrust_use / (t_end - t_0)`` [-] in [0, 3]; ``thrust_variation`` is
+    :func:`thrust_variation` [-] and ``thrust_variation_rate`` the same per second [1/s]; ``est_*`` are
+    :func:`estimation_errors` when ``eta_hat`` is given.
+    """
+    t = _as_t(t)
+    n = t.size
+    eta = _as_series("eta", eta, n)
+    eta_d = _as_series("eta_d", eta_d, n)
+    tau = _as_series("tau", tau, n)
+    duration = float(t[-1] - t[0])
+    e_p = position_error(eta, eta_d)
+    e_psi = heading_error(eta, eta_d)
+    if change_times is None:
+        change_times = setpoint_change_times(t, eta_d) if np.all(np.isfinite(eta_d)) else []
+    out: dict[str, float] = {
+        "pos_rms": rms(t, e_p),
+        "pos_iae": iae(t, e_p),
+        "pos_max": max_abs(e_p),
+        "heading_rms": rms(t, e_psi),
+        "heading_iae": iae(t, e_psi),
+        "heading_max": max_abs(e_psi),
+        "settling_time": settling_time(t, e_p, e_psi, change_times, settle_position_tol, settle_heading_tol),
+        "watch_fraction": watch_circle_fraction(t, e_p, watch_radius),
+        "drift_off": drift_off(t, eta, drift_window),
+        "thrust_use": thrust_use(t, tau, tau_max),
+        "thrust_variation": thrust_variation(tau, tau_max),
+    }
+    out["thrust_mean"] = out["thrust_use"] / duration
+    out["thrust_variation_rate"] = out["thrust_variation"] / duration
+    if eta_hat is not None:
+        out.update(estimation_errors(t, eta, nu, eta_hat, nu_hat))
+    return {k: out[k] for k in METRIC_NAMES if k in out}

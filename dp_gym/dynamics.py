@@ -1,0 +1,121 @@
+"""Pure 3-DOF DP dynamics (1)-(3); integration lives in :mod:`dp_gym.simulator`.
+
+State ``x = [x, y, psi, u, v, r]`` (SI: m, m, rad, m/s, m/s, rad/s); ``eta = x[:3]``, ``nu = x[3:]``.
+Heading ``psi`` is continuous (never wrapped) in the state; only heading *errors* are wrapped.
+
+Kinetics with the disturbance hook::
+
+    M nu_dot + D (nu - nu_c) + K eta = tau                      (1), with nu_c = 0 in the paper
+    eta_dot = J(psi) nu                                          (2), J as in (3)
+    nu_c = J(psi)^T [Vc_x, Vc_y, 0]                              (earth-fixed current, irrotational)
+
+``tau`` is the total body-frame generalised force [N, N, N m]: thrust + process noise + wind/bias
+(disturbances add to it). The mooring term is the paper's ``K eta`` (1) with ``eta_0 = 0``.
+
+Every function here is a numba ``njit`` function of (state, input, parameters) with no side effect
+other than writing into an explicit ``out`` array; the single env, the native vector env and the
+tests all call these same functions. ``params`` is the flat array built by :func:`pack_params`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from dp_gym.vessel import Vessel
+
+# layout of the flat parameter vector
+P_MINV = 0  # 9 entries, row-major M^-1 (SI)
+P_D = 9  # 9 entries, D (SI)
+P_K = 18  # 9 entries, K (SI)
+N_PARAMS = 27
+
+
+def pack_params(vessel: Vessel) -> np.ndarray:
+    """Flat float64 parameter vector [M^-1, D, K] (row-major, SI) used by the compiled dynamics."""
+    p = np.empty(N_PARAMS, dtype=np.float64)
+    p[P_MINV : P_MINV + 9] = vessel.M_inv.ravel()
+    p[P_D : P_D + 9] = vessel.D.ravel()
+    p[P_K : P_K + 9] = vessel.K.ravel()
+    return p
+
+
+@numba.njit(cache=True, inline="always")
+def wrap_angle(a: float) -> float:
+    """Wrap an angle to (-pi, pi] [rad]."""
+    return a - 2.0 * math.pi * math.ceil((a - math.pi) / (2.0 * math.pi))
+
+
+@numba.njit(cache=True)
+def derivative(x, tau, current, params, out):  # noqa: ANN001 - numba signature
+    """Write ``x_dot`` for state ``x`` (6,), body force ``tau`` (3,) and current (2,) into ``out`` (6,).
+
+    ``current`` is the earth-fixed current velocity [Vc_x, Vc_y] [m/s]. Implements (1)-(3).
+    """
+    psi = x[2]
+    c = math.cos(psi)
+    s = math.sin(psi)
+    u = x[3]
+    v = x[4]
+    r = x[5]
+    # (2)-(3): eta_dot = J(psi) nu
+    out[0] = c * u - s * v
+    out[1] = s * u + c * v
+    out[2] = r
+    # relative velocity nu_r = nu - J^T(psi) [Vc_x, Vc_y, 0]
+    ur = u - (c * current[0] + s * current[1])
+    vr = v - (-s * current[0] + c * current[1])
+    # (1): M nu_dot = tau - D nu_r - K eta
+    f0 = tau[0] - (params[P_D + 0] * ur + params[P_D + 1] * vr + params[P_D + 2] * r)
+    f1 = tau[1] - (params[P_D + 3] * ur + params[P_D + 4] * vr + params[P_D + 5] * r)
+    f2 = tau[2] - (params[P_D + 6] * ur + params[P_D + 7] * vr + params[P_D + 8] * r)
+    f0 -= params[P_K + 0] * x[0] + params[P_K + 1] * x[1] + params[P_K + 2] * psi
+    f1 -= params[P_K + 3] * x[0] + params[P_K + 4] * x[1] + params[P_K + 5] * psi
+    f2 -= params[P_K + 6] * x[0] + params[P_K + 7] * x[1] + params[P_K + 8] * psi
+    out[3] = params[P_MINV + 0] * f0 + params[P_MINV + 1] * f1 + params[P_MINV + 2] * f2
+    out[4] = params[P_MINV + 3] * f0 + params[P_MINV + 4] * f1 + params[P_MINV + 5] * f2
+    out[5] = params[P_MINV + 6] * f0 + params[P_MINV + 7] * f1 + params[P_MINV + 8] * f2
+
+
+# --- convenience numpy API (tests, analysis, notebooks) -------------------------------------
+
+
+def rotation(psi: float | np.ndarray) -> np.ndarray:
+    """Yaw rotation matrix J(psi) (3); batched over the shape of ``psi`` -> (..., 3, 3)."""
+    psi = np.asarray(psi, dtype=np.float64)
+    c, s = np.cos(psi), np.sin(psi)
+    J = np.zeros(psi.shape + (3, 3))
+    J[..., 0, 0] = c
+    J[..., 0, 1] = -s
+    J[..., 1, 0] = s
+    J[..., 1, 1] = c
+    J[..., 2, 2] = 1.0
+    return J
+
+
+def state_derivative(
+    x: np.ndarray, tau: np.ndarray, vessel: Vessel, current: np.ndarray | None = None
+) -> np.ndarray:
+    """``x_dot`` (6,) for one state (SI), via the compiled :func:`derivative`."""
+    out = np.empty(6)
+    cur = np.zeros(2) if current is None else np.asarray(current, dtype=np.float64)
+    derivative(np.asarray(x, dtype=np.float64), np.asarray(tau, dtype=np.float64), cur, pack_params(vessel), out)
+    return out
+
+
+def kinetic_energy(nu: np.ndarray, vessel: Vessel) -> np.ndarray:
+    """0.5 nu^T M nu [J], batched over leading axes of ``nu``."""
+    nu = np.asarray(nu, dtype=np.float64)
+    return 0.5 * np.einsum("...i,ij,...j->...", nu, vessel.M, nu)
+
+
+__all__ = [
+    "pack_params",
+    "wrap_angle",
+    "derivative",
+    "rotation",
+    "state_derivative",
+    "kinetic_energy",
+]

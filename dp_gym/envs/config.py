@@ -1,0 +1,172 @@
+"""Environment configuration: one flat, frozen dataclass whose fields are the ``gym.make`` kwargs.
+
+Every quantity is SI / radians. Defaults follow the paper where it gives a value (sampling time
+0.1 s) and ``../shared/paper-notes.md`` where it gives a range (DGPS noise 1-3 m, gyro < 0.1 deg).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from dp_gym.vessel import Vessel, get_vessel
+
+MAX_SETPOINTS = 16
+"""Length of the per-episode set-point schedule (later set-points are ignored)."""
+
+
+@dataclass(frozen=True)
+class DPEnvConfig:
+    """Configuration of a DP environment (all fields can be passed to ``gym.make``).
+
+    Vessel and integration:
+        vessel: built-in vessel name (``"supply"``, ``"tanker"``) or a :class:`~dp_gym.vessel.Vessel`.
+        dt: control step [s] (zero-order hold on tau); the paper's sampling time is 0.1 s.
+        substeps: RK4 steps per control step.
+    Reference:
+        reference: ``"setpoint"`` (piecewise-constant set-points, raw steps, zero rates) or
+            ``"trajectory"`` (smooth ``eta_r(t) = eta_c + a * (1 - cos(w t))`` per DOF, exact rates).
+        setpoint_range: half-width [m] of the square in which random set-points are drawn (around 0).
+        setpoint_heading_range: half-width [rad] of the random set-point headings.
+        setpoint_interval: time [s] between random set-point changes (the first set-point holds at t=0).
+        trajectory_amplitude: a [m, m, rad] of the tracking trajectory.
+        trajectory_period: 2 pi / w [s] per DOF.
+        trajectory_jitter: relative uniform jitter of amplitude and period drawn per episode.
+    Initial state (drawn around the first reference point):
+        init_position_range: half-width [m] of the uniform initial position offset.
+        init_heading_range: half-width [rad] of the uniform initial heading offset.
+        init_velocity_range: half-width [m/s, m/s, rad/s] of the uniform initial velocity.
+    Sensors:
+        position_std: DGPS noise standard deviation [m] (paper: 1-3 m).
+        heading_std: gyro-compass noise standard deviation [rad] (paper: below 0.1 deg).
+        position_rate_hz, heading_rate_hz: measurement rates [Hz]; 1/(rate*dt) must be an integer.
+            Between fixes the last measurement is held.
+        outage_start, outage_end: DGPS outage window [s] (position fix held); ``outage_end <= outage_start``
+            means no outage.
+    Process noise and environment:
+        process_noise: standard deviation of a body-frame force held over each step, as a fraction
+            of ``vessel.tau_max`` per DOF (the paper's "white noise added to the ship dynamics").
+        current_speed [m/s], current_direction [rad, earth frame, direction the current goes to]:
+            constant ocean current entering the damping through the relative velocity.
+    Reward and termination:
+        watch_radius: drift-off radius [m] around the reference position; leaving it terminates.
+        reward_weights: weights of the (position, heading, thrust) terms; each term is in [0, 1].
+        position_scale [m], heading_scale [rad]: error at which a term has dropped to 1/2.
+    """
+
+    vessel: str | Vessel = "supply"
+    dt: float = 0.1
+    substeps: int = 1
+    reference: str = "setpoint"
+    setpoint_range: float = 5.0
+    setpoint_heading_range: float = math.radians(30.0)
+    setpoint_interval: float = 100.0
+    trajectory_amplitude: tuple[float, float, float] = (20.0, 0.0, math.radians(20.0))
+    trajectory_period: tuple[float, float, float] = (300.0, 300.0, 300.0)
+    trajectory_jitter: float = 0.2
+    init_position_range: float = 2.0
+    init_heading_range: float = math.radians(5.0)
+    init_velocity_range: tuple[float, float, float] = (0.05, 0.05, 0.001)
+    position_std: float = 1.0
+    heading_std: float = math.radians(0.05)
+    position_rate_hz: float = 10.0
+    heading_rate_hz: float = 10.0
+    outage_start: float = 0.0
+    outage_end: float = 0.0
+    process_noise: float = 0.01
+    current_speed: float = 0.0
+    current_direction: float = 0.0
+    watch_radius: float = 25.0
+    reward_weights: tuple[float, float, float] = (0.6, 0.3, 0.1)
+    position_scale: float = 2.0
+    heading_scale: float = math.radians(5.0)
+
+    def __post_init__(self) -> None:
+        s = object.__setattr__
+        s(self, "vessel", get_vessel(self.vessel))
+        for name in ("trajectory_amplitude", "trajectory_period", "init_velocity_range", "reward_weights"):
+            v = tuple(float(a) for a in np.ravel(getattr(self, name)))
+            if len(v) != 3:
+                raise ValueError(f"{name} must have 3 entries, got {len(v)}")
+            s(self, name, v)
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, float | int) and not isinstance(v, bool) and not math.isfinite(v):
+                raise ValueError(f"{f.name} must be finite, got {v}")
+            if isinstance(v, tuple) and not all(math.isfinite(a) for a in v):
+                raise ValueError(f"{f.name} must be finite, got {v}")
+        if self.reference not in ("setpoint", "trajectory"):
+            raise ValueError(f"reference must be 'setpoint' or 'trajectory', got {self.reference!r}")
+        positive = ("dt", "setpoint_interval", "position_rate_hz", "heading_rate_hz", "watch_radius",
+                    "position_scale", "heading_scale")
+        for name in positive:
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        nonneg = ("setpoint_range", "setpoint_heading_range", "trajectory_jitter", "init_position_range",
+                  "init_heading_range", "position_std", "heading_std", "process_noise", "current_speed")
+        for name in nonneg:
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if int(self.substeps) != self.substeps or self.substeps < 1:
+            raise ValueError(f"substeps must be a positive integer, got {self.substeps}")
+        s(self, "substeps", int(self.substeps))
+        if any(p <= 0 for p in self.trajectory_period):
+            raise ValueError(f"trajectory_period must be > 0, got {self.trajectory_period}")
+        if any(w < 0 for w in self.reward_weights) or sum(self.reward_weights) <= 0:
+            raise ValueError(f"reward_weights must be >= 0 with a positive sum, got {self.reward_weights}")
+        if any(v < 0 for v in self.init_velocity_range):
+            raise ValueError(f"init_velocity_range must be >= 0, got {self.init_velocity_range}")
+        if self.trajectory_jitter >= 1:
+            raise ValueError(f"trajectory_jitter must be < 1, got {self.trajectory_jitter}")
+        for name in ("position_rate_hz", "heading_rate_hz"):
+            self.measurement_period(name)  # validates
+
+    def measurement_period(self, name: str) -> int:
+        """Number of control steps between fixes for ``position_rate_hz`` or ``heading_rate_hz``."""
+        rate = getattr(self, name)
+        steps = 1.0 / (rate * self.dt)
+        n = round(steps)
+        if n < 1 or abs(steps - n) > 1e-9 * max(1.0, steps):
+            raise ValueError(
+                f"{name}={rate} Hz with dt={self.dt} s gives {steps:g} steps between fixes; it must be a whole "
+                f"number >= 1 (rates up to {1 / self.dt:g} Hz that divide the control rate)"
+            )
+        return int(n)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any] | None = None, **overrides: Any) -> DPEnvConfig:
+        """Build from a mapping (and keyword overrides); unknown keys are refused by name."""
+        merged = {**(data or {}), **overrides}
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(merged) - names)
+        if unknown:
+            raise ValueError(f"unknown DP env config keys {unknown}; valid keys: {sorted(names)}")
+        return cls(**merged)
+
+    def replace(self, **overrides: Any) -> DPEnvConfig:
+        """A copy with some fields changed (unknown names refused)."""
+        return DPEnvConfig.from_dict(self.to_dict(keep_vessel=True), **overrides)
+
+    def to_dict(self, keep_vessel: bool = False) -> dict[str, Any]:
+        """Plain dict (the vessel as its name, or as its data if it is not a built-in one)."""
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        if not keep_vessel:
+            v: Vessel = d["vessel"]
+            d["vessel"] = v.name if get_vessel_or_none(v.name) is v else v.to_dict()
+            d = {k: list(val) if isinstance(val, tuple) else val for k, val in d.items()}
+        return d
+
+
+def get_vessel_or_none(name: str) -> Vessel | None:
+    try:
+        return get_vessel(name)
+    except ValueError:
+        return None
+
+
+__all__ = ["MAX_SETPOINTS", "DPEnvConfig"]

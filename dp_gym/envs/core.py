@@ -1,0 +1,400 @@
+"""The compiled step of the DP environments, shared by :class:`DPEnv` and :class:`DPVectorEnv`.
+
+State lives in :class:`Batch`, a struct of arrays over ``N`` environments (the single env is the
+case ``N = 1``). :func:`step_kernel` advances every env by one control step and writes the
+observation, reward, termination and ground truth; :func:`reset_row` draws a new episode for one
+row from that row's generator. Both envs call exactly these functions, so the vector env equals a
+``SyncVectorEnv`` of single envs to the last bit.
+
+One control step ``k -> k+1`` (``t_k = k dt``):
+
+1. ``a`` is checked (finite) for every env before anything is written; ``a <- clip(a, -1, 1)``;
+2. ``tau = a * tau_max`` (zero-order hold), process noise ``w = sigma_w * n_k`` (body frame);
+3. RK4 (``substeps``) of (1)-(3) over ``dt`` with ``tau + w`` and the current held;
+4. sensors at ``t_{k+1}``: a DGPS fix every ``position_period`` steps outside the outage window,
+   a gyro reading every ``heading_period`` steps, otherwise the last reading is held;
+5. reference ``eta_r(t_{k+1})`` and its derivatives; reward and drift-off at ``t_{k+1}``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numba
+import numpy as np
+
+from dp_gym.dynamics import N_PARAMS, pack_params, wrap_angle
+from dp_gym.envs.config import MAX_SETPOINTS, DPEnvConfig
+from dp_gym.noise import SLOT_MEAS, SLOT_PROCESS, SLOTS_PER_STEP, draw_key, normal_pair, normals
+from dp_gym.simulator import rk4_step
+
+OBS_DIM = 14
+AUX_DIM = 18
+# aux layout (float64 ground truth written by the kernel)
+A_ETA_D = 0  # 3: reference eta_r [m, m, rad]
+A_ETA_D_DOT = 3  # 3: reference rates
+A_ETA_D_DDOT = 6  # 3: reference accelerations
+A_POS_ERR = 9  # horizontal position error [m]
+A_HEAD_ERR = 10  # wrapped heading error [rad]
+A_R_POS = 11
+A_R_HEAD = 12
+A_R_THR = 13
+A_T = 14  # time [s]
+A_REW = 15  # reward
+A_TERM = 16  # 1.0 when terminated (drift-off or non-finite state)
+
+# scalar-settings layout (offsets inside the parameter vector's cfg block)
+C_DT, C_SUB, C_PPER, C_HPER, C_WATCH, C_W0, C_W1, C_W2, C_PSCALE, C_HSCALE = range(10)
+N_CFG = 10
+
+
+# per-env state row layout (float64; integers and the 53-bit noise key are stored exactly)
+S_X = 0  # 6: true [x, y, psi, u, v, r]
+S_TAU = 6  # 3: applied thrust [N, N, N m]
+S_K = 9  # step index
+S_Y = 10  # 3: held measurement [x, y, psi]
+S_KEY = 13  # noise-stream key (< 2^53)
+S_TRAJ = 14  # 6: trajectory [a (3), w (3)]
+S_SIG = 20  # 6: noise std [pos x, pos y, heading, w_X, w_Y, w_N]
+S_OUT = 26  # 2: DGPS outage [start, end] [s]
+S_CUR = 28  # 2: earth-fixed current [m/s]
+S_SPT = 30  # MAX_SETPOINTS: set-point times [s] (+inf unused)
+S_SPV = S_SPT + MAX_SETPOINTS  # 3 * MAX_SETPOINTS: set-points [x, y, psi]
+S_DIM = S_SPV + 3 * MAX_SETPOINTS
+
+# parameter vector layout: dynamics params, tau_max, cfg
+P_DYN = 0
+P_TAUMAX = N_PARAMS
+P_CFG = N_PARAMS + 3
+P_DIM = P_CFG + N_CFG
+
+
+class Batch:
+    """Mutable state of ``n`` environments: one float64 array ``S`` (n, S_DIM) and named views.
+
+    x (n,6) true [eta, nu]; tau (n,3) applied thrust; k (n,) step index; y (n,3) held measurement;
+    traj (n,6) trajectory [a, w]; sig (n,6) noise std; outage (n,2) [s]; current (n,2) [m/s];
+    sp_t (n,S) set-point times [s]; sp_v (n,S,3) set-points. Units SI / rad.
+    """
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.S = np.zeros((n, S_DIM))
+        S = self.S
+        self.x = S[:, S_X : S_X + 6]
+        self.tau = S[:, S_TAU : S_TAU + 3]
+        self.k = S[:, S_K]
+        self.y = S[:, S_Y : S_Y + 3]
+        self.key = S[:, S_KEY]
+        self.traj = S[:, S_TRAJ : S_TRAJ + 6]
+        self.sig = S[:, S_SIG : S_SIG + 6]
+        self.outage = S[:, S_OUT : S_OUT + 2]
+        self.current = S[:, S_CUR : S_CUR + 2]
+        self.sp_t = S[:, S_SPT : S_SPT + MAX_SETPOINTS]
+        self.sp_v = S[:, S_SPV:S_DIM].reshape(n, MAX_SETPOINTS, 3)
+
+
+def param_vector(cfg: DPEnvConfig) -> np.ndarray:
+    """Pack vessel dynamics, thrust limits and scalar settings (layout ``P_*`` and ``C_*``)."""
+    v = np.zeros(P_DIM)
+    v[P_DYN:N_PARAMS] = pack_params(cfg.vessel)
+    v[P_TAUMAX : P_TAUMAX + 3] = cfg.vessel.tau_max
+    c = v[P_CFG:]
+    c[C_DT] = cfg.dt
+    c[C_SUB] = cfg.substeps
+    c[C_PPER] = cfg.measurement_period("position_rate_hz")
+    c[C_HPER] = cfg.measurement_period("heading_rate_hz")
+    c[C_WATCH] = cfg.watch_radius
+    c[C_W0 : C_W2 + 1] = cfg.reward_weights
+    c[C_PSCALE] = cfg.position_scale
+    c[C_HSCALE] = cfg.heading_scale
+    return v
+
+
+# --- compiled pieces --------------------------------------------------------------------------
+
+
+@numba.njit(cache=True)
+def _reference(t, row, out):  # noqa: ANN001
+    """Reference at time t: set-point schedule plus a * (1 - cos(w t)) per DOF -> out[0:9]."""
+    j = 0
+    for m in range(1, MAX_SETPOINTS):
+        if row[S_SPT + m] <= t:
+            j = m
+        else:
+            break
+    for d in range(3):
+        a = row[S_TRAJ + d]
+        base = row[S_SPV + 3 * j + d]
+        if a != 0.0:
+            w = row[S_TRAJ + 3 + d]
+            c = math.cos(w * t)
+            s = math.sin(w * t)
+            out[d] = base + a * (1.0 - c)
+            out[3 + d] = a * w * s
+            out[6 + d] = a * w * w * c
+        else:
+            out[d] = base
+            out[3 + d] = 0.0
+            out[6 + d] = 0.0
+
+
+@numba.njit(cache=True)
+def _measure(row, P, force):  # noqa: ANN001
+    """Update the held measurement of one env at its step index (a fix when due, or when ``force``)."""
+    k = np.int64(row[S_K])
+    t = k * P[P_CFG + C_DT]
+    pper = np.int64(P[P_CFG + C_PPER])
+    hper = np.int64(P[P_CFG + C_HPER])
+    key = np.uint64(row[S_KEY])
+    slot = SLOTS_PER_STEP * k + SLOT_MEAS
+    in_outage = row[S_OUT] <= t < row[S_OUT + 1]
+    if force or (k % pper == 0 and not in_outage):
+        n0 = 0.0
+        n1 = 0.0
+        if row[S_SIG] > 0.0 or row[S_SIG + 1] > 0.0:
+            n0, n1 = normal_pair(key, slot)
+        row[S_Y] = row[S_X] + row[S_SIG] * n0
+        row[S_Y + 1] = row[S_X + 1] + row[S_SIG + 1] * n1
+    if force or k % hper == 0:
+        n2 = 0.0
+        if row[S_SIG + 2] > 0.0:
+            n2, _ = normal_pair(key, slot + 2)
+        row[S_Y + 2] = row[S_X + 2] + row[S_SIG + 2] * n2
+
+
+@numba.njit(cache=True)
+def _observe(row, P, a_thr, o, aux):  # noqa: ANN001
+    """Write obs ``o`` (14,) and ground truth ``aux`` (AUX_DIM,) of one env at its current step."""
+    t = row[S_K] * P[P_CFG + C_DT]
+    _reference(t, row, aux)
+    o[0] = row[S_Y]
+    o[1] = row[S_Y + 1]
+    o[2] = math.cos(row[S_Y + 2])
+    o[3] = math.sin(row[S_Y + 2])
+    o[4] = aux[0]
+    o[5] = aux[1]
+    o[6] = math.cos(aux[2])
+    o[7] = math.sin(aux[2])
+    for j in range(6):
+        o[8 + j] = aux[3 + j]
+    ex = row[S_X] - aux[0]
+    ey = row[S_X + 1] - aux[1]
+    dpos = math.sqrt(ex * ex + ey * ey)
+    dpsi = wrap_angle(row[S_X + 2] - aux[2])
+    qp = dpos / P[P_CFG + C_PSCALE]
+    qh = dpsi / P[P_CFG + C_HSCALE]
+    r_pos = 1.0 / (1.0 + qp * qp)
+    r_head = 1.0 / (1.0 + qh * qh)
+    r_thr = 1.0 - a_thr
+    aux[A_POS_ERR] = dpos
+    aux[A_HEAD_ERR] = dpsi
+    aux[A_R_POS] = r_pos
+    aux[A_R_HEAD] = r_head
+    aux[A_R_THR] = r_thr
+    aux[A_T] = t
+    aux[A_REW] = P[P_CFG + C_W0] * r_pos + P[P_CFG + C_W1] * r_head + P[P_CFG + C_W2] * r_thr
+    finite = True
+    for j in range(6):
+        if not math.isfinite(row[S_X + j]):
+            finite = False
+    aux[A_TERM] = 1.0 if (dpos > P[P_CFG + C_WATCH] or not finite) else 0.0
+
+
+@numba.njit(cache=True)
+def reset_kernel(rows, S, P, obs, aux):  # noqa: ANN001
+    """Initial (forced) measurement and observation of freshly reset rows (thrust term = 1)."""
+    for i in rows:
+        _measure(S[i], P, True)
+        _observe(S[i], P, 0.0, obs[i], aux[i])
+
+
+@numba.njit(cache=True)
+def step_kernel(actions, active, S, P, obs, aux):  # noqa: ANN001
+    """Advance every row with ``active[i]`` by one control step. Returns -1, or the first bad row.
+
+    Nothing is written when any active row's action is not finite.
+    """
+    n = S.shape[0]
+    for i in range(n):
+        if active[i]:
+            for j in range(3):
+                if not math.isfinite(actions[i, j]):
+                    return i
+    dt = P[P_CFG + C_DT]
+    sub = np.int64(P[P_CFG + C_SUB])
+    dyn = P[P_DYN:N_PARAMS]
+    work = np.empty((5, 6))
+    force = np.empty(3)
+    noise = np.empty(3)
+    for i in range(n):
+        if not active[i]:
+            continue
+        row = S[i]
+        a_thr = 0.0
+        for j in range(3):
+            a = min(1.0, max(-1.0, np.float64(actions[i, j])))
+            row[S_TAU + j] = a * P[P_TAUMAX + j]
+            a_thr += a * a
+        a_thr /= 3.0
+        k = np.int64(row[S_K])
+        # process noise: body-frame force held over the step
+        for j in range(3):
+            force[j] = row[S_TAU + j]
+        if row[S_SIG + 3] > 0.0 or row[S_SIG + 4] > 0.0 or row[S_SIG + 5] > 0.0:
+            normals(np.uint64(row[S_KEY]), k, SLOT_PROCESS, noise)
+            for j in range(3):
+                force[j] += row[S_SIG + 3 + j] * noise[j]
+        rk4_step(row[S_X : S_X + 6], force, row[S_CUR : S_CUR + 2], dyn, dt, sub, work)
+        row[S_K] = k + 1
+        _measure(row, P, False)
+        _observe(row, P, a_thr, obs[i], aux[i])
+    return -1
+
+
+# --- episode sampling (Python; from the row's own generator) ---------------------------------
+
+RESET_OPTION_KEYS = frozenset(
+    {"eta", "nu", "setpoint", "setpoints", "trajectory", "position_std", "heading_std", "process_noise",
+     "outage", "current"}
+)
+
+
+def _vec3(name: str, v: Any) -> np.ndarray:
+    a = np.asarray(v, dtype=np.float64).ravel()
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise ValueError(f"reset option {name!r} must be 3 finite numbers, got {v!r}")
+    return a
+
+
+def _nonneg(name: str, v: Any) -> float:
+    f = float(v)
+    if not math.isfinite(f) or f < 0:
+        raise ValueError(f"reset option {name!r} must be finite and >= 0, got {v!r}")
+    return f
+
+
+def reset_row(b: Batch, i: int, rng: np.random.Generator, cfg: DPEnvConfig, options: Mapping[str, Any] | None) -> None:
+    """Draw a new episode for row ``i`` of ``b`` from ``rng`` and apply ``options``.
+
+    The same draws are made whatever the options say (options overwrite drawn values), so a
+    stream stays aligned. Options (all SI / rad; unknown keys are refused):
+
+    ``eta`` (3,), ``nu`` (3,): initial state; ``setpoint`` (3,): one constant set-point;
+    ``setpoints``: list of ``(t, x, y, psi)`` rows (t ascending, first t = 0); ``trajectory``:
+    dict with ``center``, ``amplitude``, ``period`` (3 each); ``position_std``, ``heading_std``,
+    ``process_noise``: noise levels for this episode (0 gives a noise-free env); ``outage``:
+    ``(start, end)`` [s]; ``current``: ``(speed, direction)``.
+    """
+    options = dict(options or {})
+    unknown = sorted(set(options) - RESET_OPTION_KEYS)
+    if unknown:
+        raise ValueError(f"unknown reset options {unknown}; valid options: {sorted(RESET_OPTION_KEYS)}")
+    vessel = cfg.vessel
+    S = MAX_SETPOINTS
+    key = draw_key(rng)
+    sp_xy = rng.uniform(-cfg.setpoint_range, cfg.setpoint_range, size=(S, 2))
+    sp_psi = rng.uniform(-cfg.setpoint_heading_range, cfg.setpoint_heading_range, size=S)
+    jit = rng.uniform(-cfg.trajectory_jitter, cfg.trajectory_jitter, size=(2, 3))
+    off = rng.uniform(-1.0, 1.0, size=6)
+
+    sp_t = cfg.setpoint_interval * np.arange(S, dtype=np.float64)
+    sp_v = np.column_stack([sp_xy, sp_psi])
+    traj = np.zeros(6)
+    if cfg.reference == "trajectory":
+        sp_t[1:] = np.inf
+        a = np.asarray(cfg.trajectory_amplitude) * (1.0 + jit[0])
+        w = 2.0 * np.pi / (np.asarray(cfg.trajectory_period) * (1.0 + jit[1]))
+        traj = np.concatenate([a, w])
+    if "setpoint" in options:
+        sp_t[:] = np.inf
+        sp_t[0] = 0.0
+        sp_v[0] = _vec3("setpoint", options["setpoint"])
+        traj = np.zeros(6)
+    if "setpoints" in options:
+        rows = np.asarray(options["setpoints"], dtype=np.float64)
+        if rows.ndim != 2 or rows.shape[1] != 4 or not 1 <= rows.shape[0] <= S or not np.all(np.isfinite(rows)):
+            raise ValueError(f"reset option 'setpoints' must be 1..{S} finite rows (t, x, y, psi), got {rows.shape}")
+        if rows[0, 0] != 0.0 or np.any(np.diff(rows[:, 0]) <= 0):
+            raise ValueError("reset option 'setpoints' needs t[0] = 0 and strictly increasing times")
+        sp_t[:] = np.inf
+        sp_t[: rows.shape[0]] = rows[:, 0]
+        sp_v[: rows.shape[0]] = rows[:, 1:]
+        traj = np.zeros(6)
+    if "trajectory" in options:
+        tr = dict(options["trajectory"])
+        bad = sorted(set(tr) - {"center", "amplitude", "period"})
+        if bad:
+            raise ValueError(f"unknown trajectory keys {bad}; valid: ['amplitude', 'center', 'period']")
+        center = _vec3("trajectory.center", tr.get("center", sp_v[0]))
+        amp = _vec3("trajectory.amplitude", tr.get("amplitude", cfg.trajectory_amplitude))
+        per = _vec3("trajectory.period", tr.get("period", cfg.trajectory_period))
+        if np.any(per <= 0):
+            raise ValueError("trajectory.period must be > 0")
+        sp_t[:] = np.inf
+        sp_t[0] = 0.0
+        sp_v[0] = center
+        traj = np.concatenate([amp, 2.0 * np.pi / per])
+
+    eta0 = sp_v[0] + np.array(
+        [cfg.init_position_range * off[0], cfg.init_position_range * off[1], cfg.init_heading_range * off[2]]
+    )
+    nu0 = np.asarray(cfg.init_velocity_range) * off[3:]
+    if "eta" in options:
+        eta0 = _vec3("eta", options["eta"])
+    if "nu" in options:
+        nu0 = _vec3("nu", options["nu"])
+    pos_std = _nonneg("position_std", options.get("position_std", cfg.position_std))
+    head_std = _nonneg("heading_std", options.get("heading_std", cfg.heading_std))
+    proc = _nonneg("process_noise", options.get("process_noise", cfg.process_noise))
+    outage = options.get("outage", (cfg.outage_start, cfg.outage_end))
+    current = options.get("current", (cfg.current_speed, cfg.current_direction))
+    outage = np.asarray(outage, dtype=np.float64)
+    current = np.asarray(current, dtype=np.float64)
+    if outage.shape != (2,) or not np.all(np.isfinite(outage)):
+        raise ValueError(f"reset option 'outage' must be (start, end) in s, got {outage!r}")
+    if current.shape != (2,) or not np.all(np.isfinite(current)) or current[0] < 0:
+        raise ValueError(f"reset option 'current' must be (speed >= 0, direction), got {current!r}")
+
+    b.key[i] = key
+    b.x[i, :3] = eta0
+    b.x[i, 3:] = nu0
+    b.tau[i] = 0.0
+    b.k[i] = 0
+    b.sp_t[i] = sp_t
+    b.sp_v[i] = sp_v
+    b.traj[i] = traj
+    b.sig[i, :2] = pos_std
+    b.sig[i, 2] = head_std
+    b.sig[i, 3:] = proc * vessel.tau_max
+    b.outage[i] = outage
+    b.current[i] = current[0] * np.array([math.cos(current[1]), math.sin(current[1])])
+
+
+class Kernel:
+    """The state and settings one env (or vector env) passes to the compiled kernels."""
+
+    def __init__(self, cfg: DPEnvConfig, n: int) -> None:
+        self.cfg = cfg
+        self.b = Batch(n)
+        self.P = param_vector(cfg)
+        self.obs = np.zeros((n, OBS_DIM), dtype=np.float32)
+        self.aux = np.zeros((n, AUX_DIM))
+        self.all_active = np.ones(n, dtype=np.bool_)
+
+    def reset_rows(self, rows: np.ndarray, rngs: list[np.random.Generator], options: Mapping[str, Any] | None) -> None:
+        """Draw new episodes for ``rows`` (each from its own generator) and observe them."""
+        rows = np.asarray(rows, dtype=np.int64)
+        for i in rows:
+            reset_row(self.b, int(i), rngs[int(i)], self.cfg, options)
+        reset_kernel(rows, self.b.S, self.P, self.obs, self.aux)
+
+    def step(self, actions: np.ndarray, active: np.ndarray | None = None) -> int:
+        """One control step of the active rows; -1, or the index of a row with a non-finite action."""
+        return step_kernel(actions, self.all_active if active is None else active, self.b.S, self.P, self.obs,
+                           self.aux)
+
+
+__all__ = ["AUX_DIM", "OBS_DIM", "Batch", "Kernel", "RESET_OPTION_KEYS", "reset_kernel", "reset_row", "step_kernel"]

@@ -1,0 +1,194 @@
+"""The single-vessel DP environment (one env = one row of the shared compiled kernel)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from dp_gym.envs import core
+from dp_gym.envs.config import DPEnvConfig
+from dp_gym.envs.render import Renderer
+
+_ROW0 = np.zeros(1, dtype=np.int64)
+
+# observation bounds (finite, generous): positions [m], cos/sin, rates, accelerations
+OBS_HIGH = np.array(
+    [1e4, 1e4, 1.0, 1.0, 1e4, 1e4, 1.0, 1.0, 20.0, 20.0, 2.0, 10.0, 10.0, 1.0], dtype=np.float32
+)
+
+
+def observation_space() -> spaces.Box:
+    return spaces.Box(-OBS_HIGH, OBS_HIGH, dtype=np.float32)
+
+
+def action_space() -> spaces.Box:
+    return spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
+
+
+def build_config(config: DPEnvConfig | Mapping[str, Any] | None, overrides: Mapping[str, Any]) -> DPEnvConfig:
+    """Merge a config (object or mapping) with keyword overrides; unknown names are refused."""
+    if isinstance(config, DPEnvConfig):
+        return config.replace(**overrides) if overrides else config
+    return DPEnvConfig.from_dict(config, **overrides)
+
+
+def info_from_aux(x: np.ndarray, tau: np.ndarray, aux: np.ndarray) -> dict[str, Any]:
+    """The documented ``info`` dict (fresh arrays) from one row of state and ground truth."""
+    return {
+        "eta": x[:3].copy(),
+        "nu": x[3:6].copy(),
+        "tau": tau.copy(),
+        "eta_d": aux[core.A_ETA_D : core.A_ETA_D + 3].copy(),
+        "eta_d_dot": aux[core.A_ETA_D_DOT : core.A_ETA_D_DOT + 3].copy(),
+        "t": float(aux[core.A_T]),
+        "position_error": float(aux[core.A_POS_ERR]),
+        "heading_error": float(aux[core.A_HEAD_ERR]),
+        "reward_position": float(aux[core.A_R_POS]),
+        "reward_heading": float(aux[core.A_R_HEAD]),
+        "reward_thrust": float(aux[core.A_R_THR]),
+    }
+
+
+class DPEnv(gym.Env[np.ndarray, np.ndarray]):
+    """Dynamic positioning of a ship in 3 DOF (Fossen & Grøvlen 1998), position-only measurements.
+
+    **Dynamics.** ``M nu_dot + D (nu - nu_c) + K eta = tau + w``, ``eta_dot = J(psi) nu`` (1)-(3),
+    SI units, RK4 with ``substeps`` per control step ``dt = 0.1 s``; zero-order hold on ``tau``;
+    optional process noise ``w`` (body-frame force held over a step) and a constant current
+    ``nu_c``. The vessel (``config.vessel``) is the paper's supply vessel or moored tanker.
+
+    **Observation** ``Box(14,) float32`` — only what a DP system has:
+    ``[x_m, y_m, cos psi_m, sin psi_m, x_r, y_r, cos psi_r, sin psi_r, x_r', y_r', psi_r', x_r'', y_r'', psi_r'']``:
+    the noisy DGPS position [m] (held between fixes and during an outage), the noisy gyro heading
+    as cos/sin (no wrap discontinuity), the reference position [m] and heading (cos/sin), and the
+    reference rates [m/s, rad/s] and accelerations [m/s^2, rad/s^2] (zero for set-points). The
+    true velocity is never observed.
+
+    **Action** ``Box(-1, 1, (3,)) float32``: normalised generalised thrust; applied
+    ``tau = clip(a, -1, 1) * vessel.tau_max`` [N, N, N m]. Values outside [-1, 1] are clipped;
+    NaN/inf or a shape other than (3,) raise ``ValueError`` and leave the state untouched.
+
+    **Reward** (each term in [0, 1], weights ``reward_weights = (w_p, w_h, w_t)``, default
+    (0.6, 0.3, 0.1)): ``r = w_p / (1 + (d / d0)^2) + w_h / (1 + (e_psi / e0)^2) + w_t (1 - |a|^2 / 3)``
+    with ``d`` the true horizontal distance to the reference [m], ``e_psi`` the wrapped true heading
+    error [rad], ``d0 = position_scale``, ``e0 = heading_scale``. Every step pays ``r >= 0``, so ending
+    an episode early never pays. The terms are in ``info`` (``reward_position``, ``reward_heading``,
+    ``reward_thrust``).
+
+    **Termination**: ``terminated`` when the true position leaves the watch circle of radius
+    ``watch_radius`` around the reference (drift-off); ``truncated`` at the registered time limit.
+
+    **Info** (SI, fresh arrays): ``eta, nu, tau`` (applied), ``eta_d, eta_d_dot`` (reference), ``t``,
+    ``position_error``, ``heading_error`` and the reward terms.
+
+    **Reset** ``reset(seed=, options=)``: options ``eta, nu, setpoint, setpoints, trajectory,
+    position_std, heading_std, process_noise, outage, current`` (see
+    :func:`dp_gym.envs.core.reset_row`); all randomness comes from ``self.np_random``.
+
+    **Versions**: v0 — initial release.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10, "autoreset_mode": None}
+
+    def __init__(
+        self, config: DPEnvConfig | Mapping[str, Any] | None = None, render_mode: str | None = None, **overrides: Any
+    ) -> None:
+        self.config = build_config(config, overrides)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.render_mode = render_mode
+        self.vessel = self.config.vessel
+        self.dt = self.config.dt
+        self.observation_space = observation_space()
+        self.action_space = action_space()
+        self._kernel = core.Kernel(self.config, 1)
+        self._S = self._kernel.b.S
+        self._obs = self._kernel.obs
+        self._aux = self._kernel.aux
+        self._x = self._kernel.b.x[0]
+        self._tau = self._kernel.b.tau[0]
+        self._active = self._kernel.all_active
+        self._P = self._kernel.P
+        self._renderer: Renderer | None = None
+        self._has_reset = False
+
+    # ---------------------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        self._kernel.reset_rows(_ROW0, [self.np_random], options)
+        self._has_reset = True
+        if self._renderer is not None:
+            self._renderer.clear()
+        if self.render_mode == "human":
+            self.render()
+        return self._obs[0].copy(), info_from_aux(self._x, self._tau, self._aux[0])
+
+    def step(self, action: np.ndarray):
+        a = action if isinstance(action, np.ndarray) else np.asarray(action, dtype=np.float64)
+        if a.shape != (3,):
+            raise ValueError(f"action must have shape (3,), got {a.shape}")
+        if a.dtype != np.float32 and a.dtype != np.float64:
+            a = a.astype(np.float64)
+        bad = core.step_kernel(a.reshape(1, 3), self._active, self._S, self._P, self._obs, self._aux)
+        if bad >= 0:
+            raise ValueError(f"action must be finite, got {a.tolist()}")
+        aux = self._aux[0]
+        if self.render_mode == "human":
+            self.render()
+        return (
+            self._obs[0].copy(),
+            float(aux[core.A_REW]),
+            bool(aux[core.A_TERM]),
+            False,
+            info_from_aux(self._x, self._tau, aux),
+        )
+
+    # ---------------------------------------------------------------------------------------
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        if self._renderer is None:
+            self._renderer = Renderer(self.vessel, self.config.watch_radius, human=self.render_mode == "human")
+        frame = self._renderer.draw(self._x[:3], self._aux[0, :3], self._S[0, core.S_Y : core.S_Y + 3])
+        return frame if self.render_mode == "rgb_array" else None
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # --- pickling: rebuild the kernel views instead of pickling them as copies ---------------
+    def __getstate__(self) -> dict[str, Any]:
+        return {
+            "config": self.config,
+            "render_mode": self.render_mode,
+            "S": self._S.copy(),
+            "obs": self._obs.copy(),
+            "aux": self._aux.copy(),
+            "np_random": self._np_random,
+            "np_random_seed": self._np_random_seed,
+            "has_reset": self._has_reset,
+        }
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__init__(state["config"], state["render_mode"])
+        self._S[:] = state["S"]
+        self._obs[:] = state["obs"]
+        self._aux[:] = state["aux"]
+        self._np_random = state["np_random"]
+        self._np_random_seed = state["np_random_seed"]
+        self._has_reset = state["has_reset"]
+
+    # --- convenience (ground truth for analysis; not part of the observation) -----------------
+    @property
+    def state(self) -> np.ndarray:
+        """Copy of the true state [x, y, psi, u, v, r] (SI)."""
+        return self._x.copy()
+
+
+__all__ = ["DPEnv", "action_space", "build_config", "info_from_aux", "observation_space"]
