@@ -31,19 +31,26 @@ from dp_gym.noise import SLOT_MEAS, SLOT_PROCESS, SLOTS_PER_STEP, draw_key, norm
 from dp_gym.simulator import rk4_step
 
 OBS_DIM = 14
-AUX_DIM = 18
-# aux layout (float64 ground truth written by the kernel)
-A_ETA_D = 0  # 3: reference eta_r [m, m, rad]
-A_ETA_D_DOT = 3  # 3: reference rates
-A_ETA_D_DDOT = 6  # 3: reference accelerations
-A_POS_ERR = 9  # horizontal position error [m]
-A_HEAD_ERR = 10  # wrapped heading error [rad]
-A_R_POS = 11
-A_R_HEAD = 12
-A_R_THR = 13
-A_T = 14  # time [s]
-A_REW = 15  # reward
-A_TERM = 16  # 1.0 when terminated (drift-off or non-finite state)
+# aux row layout (float64 ground truth written by the kernel, then scratch space)
+A_ETA = 0  # 3: true eta [m, m, rad]
+A_NU = 3  # 3: true nu [m/s, m/s, rad/s]
+A_TAU = 6  # 3: applied thrust [N, N, N m]
+A_ETA_D = 9  # 3: reference eta_r [m, m, rad]
+A_ETA_D_DOT = 12  # 3: reference rates
+A_ETA_D_DDOT = 15  # 3: reference accelerations
+A_POS_ERR = 18  # horizontal position error [m]
+A_HEAD_ERR = 19  # wrapped heading error [rad]
+A_R_POS = 20
+A_R_HEAD = 21
+A_R_THR = 22
+A_T = 23  # time [s]
+A_REW = 24  # reward
+A_TERM = 25  # 1.0 when terminated (drift-off or non-finite state)
+A_TRUTH = 26  # end of the ground-truth part
+A_WORK = 26  # 30: RK4 scratch (5, 6)
+A_FORCE = 56  # 3: force scratch
+A_NOISE = 59  # 3: noise scratch
+AUX_DIM = 62
 
 # scalar-settings layout (offsets inside the parameter vector's cfg block)
 C_DT, C_SUB, C_PPER, C_HPER, C_WATCH, C_W0, C_W1, C_W2, C_PSCALE, C_HSCALE = range(10)
@@ -118,7 +125,8 @@ def param_vector(cfg: DPEnvConfig) -> np.ndarray:
 
 @numba.njit(cache=True)
 def _reference(t, row, out):  # noqa: ANN001
-    """Reference at time t: set-point schedule plus a * (1 - cos(w t)) per DOF -> out[0:9]."""
+    """Reference at time t: set-point schedule plus a * (1 - cos(w t)) per DOF -> out[0:9]
+    (eta_r, eta_r_dot, eta_r_ddot)."""
     j = 0
     for m in range(1, MAX_SETPOINTS):
         if row[S_SPT + m] <= t:
@@ -169,21 +177,26 @@ def _measure(row, P, force):  # noqa: ANN001
 def _observe(row, P, a_thr, o, aux):  # noqa: ANN001
     """Write obs ``o`` (14,) and ground truth ``aux`` (AUX_DIM,) of one env at its current step."""
     t = row[S_K] * P[P_CFG + C_DT]
-    _reference(t, row, aux)
+    ref = aux[A_ETA_D : A_ETA_D + 9]
+    _reference(t, row, ref)
+    for j in range(6):
+        aux[A_ETA + j] = row[S_X + j]
+    for j in range(3):
+        aux[A_TAU + j] = row[S_TAU + j]
     o[0] = row[S_Y]
     o[1] = row[S_Y + 1]
     o[2] = math.cos(row[S_Y + 2])
     o[3] = math.sin(row[S_Y + 2])
-    o[4] = aux[0]
-    o[5] = aux[1]
-    o[6] = math.cos(aux[2])
-    o[7] = math.sin(aux[2])
+    o[4] = ref[0]
+    o[5] = ref[1]
+    o[6] = math.cos(ref[2])
+    o[7] = math.sin(ref[2])
     for j in range(6):
-        o[8 + j] = aux[3 + j]
-    ex = row[S_X] - aux[0]
-    ey = row[S_X + 1] - aux[1]
+        o[8 + j] = ref[3 + j]
+    ex = row[S_X] - ref[0]
+    ey = row[S_X + 1] - ref[1]
     dpos = math.sqrt(ex * ex + ey * ey)
-    dpsi = wrap_angle(row[S_X + 2] - aux[2])
+    dpsi = wrap_angle(row[S_X + 2] - ref[2])
     qp = dpos / P[P_CFG + C_PSCALE]
     qh = dpsi / P[P_CFG + C_HSCALE]
     r_pos = 1.0 / (1.0 + qp * qp)
@@ -226,13 +239,14 @@ def step_kernel(actions, active, S, P, obs, aux):  # noqa: ANN001
     dt = P[P_CFG + C_DT]
     sub = np.int64(P[P_CFG + C_SUB])
     dyn = P[P_DYN:N_PARAMS]
-    work = np.empty((5, 6))
-    force = np.empty(3)
-    noise = np.empty(3)
     for i in range(n):
         if not active[i]:
             continue
         row = S[i]
+        ax = aux[i]
+        work = ax[A_WORK : A_WORK + 30].reshape((5, 6))
+        force = ax[A_FORCE : A_FORCE + 3]
+        noise = ax[A_NOISE : A_NOISE + 3]
         a_thr = 0.0
         for j in range(3):
             a = min(1.0, max(-1.0, np.float64(actions[i, j])))
@@ -250,7 +264,7 @@ def step_kernel(actions, active, S, P, obs, aux):  # noqa: ANN001
         rk4_step(row[S_X : S_X + 6], force, row[S_CUR : S_CUR + 2], dyn, dt, sub, work)
         row[S_K] = k + 1
         _measure(row, P, False)
-        _observe(row, P, a_thr, obs[i], aux[i])
+        _observe(row, P, a_thr, obs[i], ax)
     return -1
 
 

@@ -36,20 +36,22 @@ def build_config(config: DPEnvConfig | Mapping[str, Any] | None, overrides: Mapp
     return DPEnvConfig.from_dict(config, **overrides)
 
 
-def info_from_aux(x: np.ndarray, tau: np.ndarray, aux: np.ndarray) -> dict[str, Any]:
-    """The documented ``info`` dict (fresh arrays) from one row of state and ground truth."""
+def info_from_aux(aux: np.ndarray) -> dict[str, Any]:
+    """The documented ``info`` dict (fresh arrays, SI) from one env's ground-truth row."""
+    g = aux[: core.A_TRUTH].copy()
+    f = g[core.A_POS_ERR : core.A_T + 1].tolist()
     return {
-        "eta": x[:3].copy(),
-        "nu": x[3:6].copy(),
-        "tau": tau.copy(),
-        "eta_d": aux[core.A_ETA_D : core.A_ETA_D + 3].copy(),
-        "eta_d_dot": aux[core.A_ETA_D_DOT : core.A_ETA_D_DOT + 3].copy(),
-        "t": float(aux[core.A_T]),
-        "position_error": float(aux[core.A_POS_ERR]),
-        "heading_error": float(aux[core.A_HEAD_ERR]),
-        "reward_position": float(aux[core.A_R_POS]),
-        "reward_heading": float(aux[core.A_R_HEAD]),
-        "reward_thrust": float(aux[core.A_R_THR]),
+        "eta": g[core.A_ETA : core.A_ETA + 3],
+        "nu": g[core.A_NU : core.A_NU + 3],
+        "tau": g[core.A_TAU : core.A_TAU + 3],
+        "eta_d": g[core.A_ETA_D : core.A_ETA_D + 3],
+        "eta_d_dot": g[core.A_ETA_D_DOT : core.A_ETA_D_DOT + 3],
+        "t": f[5],
+        "position_error": f[0],
+        "heading_error": f[1],
+        "reward_position": f[2],
+        "reward_heading": f[3],
+        "reward_thrust": f[4],
     }
 
 
@@ -125,7 +127,7 @@ class DPEnv(gym.Env[np.ndarray, np.ndarray]):
             self._renderer.clear()
         if self.render_mode == "human":
             self.render()
-        return self._obs[0].copy(), info_from_aux(self._x, self._tau, self._aux[0])
+        return self._obs[0].copy(), info_from_aux(self._aux[0])
 
     def step(self, action: np.ndarray):
         a = action if isinstance(action, np.ndarray) else np.asarray(action, dtype=np.float64)
@@ -133,7 +135,7 @@ class DPEnv(gym.Env[np.ndarray, np.ndarray]):
             raise ValueError(f"action must have shape (3,), got {a.shape}")
         if a.dtype != np.float32 and a.dtype != np.float64:
             a = a.astype(np.float64)
-        bad = core.step_kernel(a.reshape(1, 3), self._active, self._S, self._P, self._obs, self._aux)
+        bad = core.step_kernel(a[None], self._active, self._S, self._P, self._obs, self._aux)
         if bad >= 0:
             raise ValueError(f"action must be finite, got {a.tolist()}")
         aux = self._aux[0]
@@ -144,7 +146,7 @@ class DPEnv(gym.Env[np.ndarray, np.ndarray]):
             float(aux[core.A_REW]),
             bool(aux[core.A_TERM]),
             False,
-            info_from_aux(self._x, self._tau, aux),
+            info_from_aux(aux),
         )
 
     # ---------------------------------------------------------------------------------------

@@ -151,13 +151,12 @@ class DPVectorEnv(VectorEnv):
         if not self.with_info:
             return {}
         kern = self._kernel
-        S = kern.b.S
         aux = kern.aux
         mask = np.ones(self.num_envs, dtype=np.bool_)
         info: dict[str, Any] = {
-            "eta": S[:, core.S_X : core.S_X + 3].copy(),
-            "nu": S[:, core.S_X + 3 : core.S_X + 6].copy(),
-            "tau": S[:, core.S_TAU : core.S_TAU + 3].copy(),
+            "eta": aux[:, core.A_ETA : core.A_ETA + 3].copy(),
+            "nu": aux[:, core.A_NU : core.A_NU + 3].copy(),
+            "tau": aux[:, core.A_TAU : core.A_TAU + 3].copy(),
             "eta_d": aux[:, core.A_ETA_D : core.A_ETA_D + 3].copy(),
             "eta_d_dot": aux[:, core.A_ETA_D_DOT : core.A_ETA_D_DOT + 3].copy(),
             "t": aux[:, core.A_T].copy(),

@@ -1,0 +1,393 @@
+"""Named benchmark scenarios: one documented env configuration each, with fixed evaluation seeds.
+
+A :class:`Scenario` is a frozen description: which registered env id, which ``gym.make`` overrides
+(fields of :class:`dp_gym.envs.DPEnvConfig`), which ``reset(options=...)`` (a fixed set-point schedule, an
+initial pose), how long, which seeds score it, and how its metrics are parameterised. Learned policies train on
+the same configuration with seeds from ``train_seeds``, which never intersects ``eval_seeds``.
+
+Adding a scenario is one call (e.g. when the disturbance models land)::
+
+    register_scenario(Scenario(
+        name="current_station_keeping", env_id=SUPPLY_SK, duration=300.0, tags=("station-keeping", "current"),
+        env_kwargs={"current_speed": 0.5, "current_direction": 0.8}, reset_options={"setpoint": (0, 0, 0)},
+        description="Station keeping against a 0.5 m/s current from the north-east.",
+    ))
+
+Termination: the envs end an episode when the vessel leaves their ``watch_radius``. The benchmark sets that
+radius to :data:`TERMINATION_RADIUS` (500 m) so every episode runs its full duration (a termination then means
+divergence and the episode is reported as failed); the DP watch circle used by the *metric*
+``watch_fraction`` is ``metric_kwargs["watch_radius"]``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+SUPPLY_SK = "dp_gym/SupplyStationKeeping-v0"
+SUPPLY_TRACKING = "dp_gym/SupplyTracking-v0"
+TANKER = "dp_gym/TankerMooring-v0"
+
+TERMINATION_RADIUS = 500.0
+"""Env ``watch_radius`` [m] used by every benchmark episode (termination = divergence)."""
+
+EVAL_SEED_BASE = 1_000_000
+DEFAULT_EVAL_SEEDS: tuple[int, ...] = tuple(range(EVAL_SEED_BASE, EVAL_SEED_BASE + 20))
+"""Evaluation seeds: ``--seeds N`` scores the first N of them (default 10)."""
+DEFAULT_TRAIN_SEEDS: range = range(0, EVAL_SEED_BASE)
+"""Training seeds (disjoint from every evaluation seed)."""
+
+METRIC_KEYS = frozenset({"watch_radius", "settle_position_tol", "settle_heading_tol", "drift_window", "change_times"})
+POLICY_KEYS = frozenset({"model_error"})
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One benchmark scenario.
+
+    Attributes:
+        name: unique identifier (``[a-z0-9_]``).
+        env_id: registered Gymnasium id (``dp_gym/...``).
+        duration: episode length [s]; the episode has ``round(duration / dt)`` control steps.
+        description: what the scenario tests, in one or two sentences.
+        tags: labels for selection (``--scenarios tag:robustness``).
+        env_kwargs: ``gym.make`` overrides (``DPEnvConfig`` fields); ``watch_radius`` defaults to
+            :data:`TERMINATION_RADIUS`.
+        reset_options: ``env.reset(options=...)`` for every episode (e.g. ``setpoints`` rows ``(t, x, y, psi)``).
+        eval_seeds: the fixed evaluation seeds.
+        train_seeds: the seeds a learned policy may train on (must not contain an evaluation seed).
+        policy_kwargs: how the *policy* is built; ``model_error={"m_scale": s_m, "d_scale": s_d}`` gives the
+            policy ``vessel.with_model_error(s_m, s_d)`` instead of the true vessel (model mismatch).
+        metric_kwargs: overrides of :func:`dp_gym.benchmark.metrics.episode_metrics` (``watch_radius`` [m],
+            ``settle_position_tol`` [m], ``settle_heading_tol`` [rad], ``drift_window`` (s, s)); the drift
+            window defaults to the DGPS outage when the scenario has one.
+    """
+
+    name: str
+    env_id: str
+    duration: float
+    description: str
+    tags: tuple[str, ...] = ()
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    reset_options: dict[str, Any] | None = None
+    eval_seeds: tuple[int, ...] = DEFAULT_EVAL_SEEDS
+    train_seeds: range = DEFAULT_TRAIN_SEEDS
+    policy_kwargs: dict[str, Any] = field(default_factory=dict)
+    metric_kwargs: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        s = object.__setattr__
+        if not self.name or not all(c.isalnum() or c == "_" for c in self.name) or self.name.lower() != self.name:
+            raise ValueError(f"scenario name must be lower-case [a-z0-9_], got {self.name!r}")
+        if not math.isfinite(self.duration) or self.duration <= 0:
+            raise ValueError(f"scenario {self.name}: duration must be > 0 s, got {self.duration}")
+        s(self, "tags", tuple(self.tags))
+        s(self, "eval_seeds", tuple(int(x) for x in self.eval_seeds))
+        if not self.eval_seeds or len(set(self.eval_seeds)) != len(self.eval_seeds):
+            raise ValueError(f"scenario {self.name}: eval_seeds must be non-empty and distinct")
+        leaked = [x for x in self.eval_seeds if x in self.train_seeds]
+        if leaked:
+            raise ValueError(f"scenario {self.name}: evaluation seeds {leaked[:5]} are inside train_seeds")
+        bad = sorted(set(self.metric_kwargs) - METRIC_KEYS)
+        if bad:
+            raise ValueError(f"scenario {self.name}: unknown metric_kwargs {bad}; valid: {sorted(METRIC_KEYS)}")
+        bad = sorted(set(self.policy_kwargs) - POLICY_KEYS)
+        if bad:
+            raise ValueError(f"scenario {self.name}: unknown policy_kwargs {bad}; valid: {sorted(POLICY_KEYS)}")
+        s(self, "env_kwargs", {"watch_radius": TERMINATION_RADIUS, **self.env_kwargs})
+
+    # --- env construction ------------------------------------------------------------------
+    @property
+    def dt(self) -> float:
+        """Control step [s] of this scenario's env (its override, else the registered / config default)."""
+        if "dt" in self.env_kwargs:
+            return float(self.env_kwargs["dt"])
+        import gymnasium as gym
+
+        import dp_gym.envs  # noqa: F401  (registers the ids)
+
+        spec_kwargs = gym.spec(self.env_id).kwargs
+        if "dt" in spec_kwargs:
+            return float(spec_kwargs["dt"])
+        from dp_gym.envs import DPEnvConfig
+
+        return float(DPEnvConfig().dt)
+
+    @property
+    def n_steps(self) -> int:
+        """Number of control steps ``round(duration / dt)``."""
+        return round(self.duration / self.dt)
+
+    def make_kwargs(self) -> dict[str, Any]:
+        """``gym.make`` / ``gym.make_vec`` kwargs: the env overrides plus ``max_episode_steps = n_steps``."""
+        return {**self.env_kwargs, "max_episode_steps": self.n_steps}
+
+    def make_env(self, **overrides: Any) -> Any:
+        """A single env of this scenario (``gym.make``); reset it with ``options=self.reset_options``."""
+        import gymnasium as gym
+
+        import dp_gym.envs  # noqa: F401
+
+        return gym.make(self.env_id, **{**self.make_kwargs(), **overrides})
+
+    def make_vec_env(self, num_envs: int, vectorization_mode: str | None = None, **overrides: Any) -> Any:
+        """A vector env of this scenario: the id's native vector env when it has one, else ``"sync"``."""
+        import gymnasium as gym
+
+        import dp_gym.envs  # noqa: F401
+
+        if vectorization_mode is None:
+            vectorization_mode = "vector_entry_point" if gym.spec(self.env_id).vector_entry_point else "sync"
+        return gym.make_vec(
+            self.env_id, num_envs=num_envs, vectorization_mode=vectorization_mode,
+            **{**self.make_kwargs(), **overrides},
+        )
+
+    # --- seeds -------------------------------------------------------------------------------
+    def seeds(self, n: int | None = None) -> tuple[int, ...]:
+        """The first ``n`` evaluation seeds (all when None); refuses more than there are."""
+        if n is None:
+            return self.eval_seeds
+        if n < 1 or n > len(self.eval_seeds):
+            raise ValueError(f"scenario {self.name} has {len(self.eval_seeds)} evaluation seeds; asked for {n}")
+        return self.eval_seeds[:n]
+
+    def sample_train_seeds(self, n: int, rng: np.random.Generator | int | None = None) -> list[int]:
+        """``n`` distinct seeds drawn uniformly from ``train_seeds`` (never an evaluation seed)."""
+        g = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+        idx = g.choice(len(self.train_seeds), size=n, replace=False)
+        return [int(self.train_seeds[int(i)]) for i in idx]
+
+    # --- metrics ------------------------------------------------------------------------------
+    def resolved_metric_kwargs(self) -> dict[str, Any]:
+        """Metric parameters with defaults: watch circle 5 m, settling band 1 m / 2 deg, drift window = outage."""
+        out: dict[str, Any] = {
+            "watch_radius": 5.0,
+            "settle_position_tol": 1.0,
+            "settle_heading_tol": math.radians(2.0),
+            "drift_window": None,
+        }
+        start, end = self.env_kwargs.get("outage_start", 0.0), self.env_kwargs.get("outage_end", 0.0)
+        if end > start:
+            out["drift_window"] = (float(start), float(end))
+        out.update(self.metric_kwargs)
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly description (for the run folder's ``config.json``)."""
+        return {
+            "name": self.name,
+            "env_id": self.env_id,
+            "duration": self.duration,
+            "description": self.description,
+            "tags": list(self.tags),
+            "env_kwargs": _jsonable(self.env_kwargs),
+            "reset_options": _jsonable(self.reset_options),
+            "eval_seeds": list(self.eval_seeds),
+            "train_seeds": [self.train_seeds.start, self.train_seeds.stop],
+            "policy_kwargs": _jsonable(self.policy_kwargs),
+            "metric_kwargs": _jsonable(self.resolved_metric_kwargs()),
+        }
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, Mapping):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, np.generic):
+        return x.item()
+    if hasattr(x, "to_dict"):
+        return x.to_dict()
+    return x
+
+
+# --- registry -----------------------------------------------------------------------------------
+SCENARIOS: dict[str, Scenario] = {}
+
+
+def register_scenario(scenario: Scenario, overwrite: bool = False) -> Scenario:
+    """Add ``scenario`` to :data:`SCENARIOS` (refuses a duplicate name unless ``overwrite``)."""
+    if scenario.name in SCENARIOS and not overwrite:
+        raise ValueError(f"scenario {scenario.name!r} is already registered")
+    SCENARIOS[scenario.name] = scenario
+    return scenario
+
+
+def get_scenario(name: str | Scenario) -> Scenario:
+    """Look a scenario up by name; an unknown name raises ``KeyError`` listing the valid names."""
+    if isinstance(name, Scenario):
+        return name
+    try:
+        return SCENARIOS[name]
+    except KeyError:
+        raise KeyError(f"unknown scenario {name!r}; valid scenarios: {', '.join(sorted(SCENARIOS))}") from None
+
+
+def select_scenarios(selectors: Iterable[str] | None = None) -> list[Scenario]:
+    """Scenarios by name or by ``tag:TAG`` (registry order, no duplicates); None or ``all`` = every one."""
+    if selectors is None:
+        return list(SCENARIOS.values())
+    chosen: dict[str, Scenario] = {}
+    for sel in selectors:
+        if sel == "all":
+            chosen.update(SCENARIOS)
+        elif sel.startswith("tag:"):
+            tag = sel[4:]
+            hits = {n: s for n, s in SCENARIOS.items() if tag in s.tags}
+            if not hits:
+                tags = sorted({t for s in SCENARIOS.values() for t in s.tags})
+                raise KeyError(f"no scenario has tag {tag!r}; valid tags: {', '.join(tags)}")
+            chosen.update(hits)
+        else:
+            chosen[sel] = get_scenario(sel)
+    return [SCENARIOS.get(n, chosen[n]) for n in chosen]
+
+
+# --- the built-in suite ---------------------------------------------------------------------------
+_DEG = math.pi / 180.0
+
+register_scenario(Scenario(
+    name="calm_station_keeping",
+    env_id=SUPPLY_SK,
+    duration=300.0,
+    tags=("station-keeping", "calm", "supply"),
+    reset_options={"setpoint": (0.0, 0.0, 0.0)},
+    metric_kwargs={"watch_radius": 3.0},
+    description=(
+        "Supply vessel holding (0, 0, 0 deg) from a random start within 2 m / 5 deg; DGPS noise 1 m, "
+        "process noise 1 % of the thrust limits; no current."
+    ),
+))
+
+register_scenario(Scenario(
+    name="box_test",
+    env_id=SUPPLY_SK,
+    duration=630.0,
+    tags=("setpoint", "box", "supply"),
+    reset_options={"setpoints": [
+        (0.0, 0.0, 0.0, 0.0),  # A
+        (30.0, 20.0, 0.0, 0.0),  # A -> B: 20 m surge
+        (150.0, 20.0, 20.0, 0.0),  # B -> C: 20 m sway
+        (270.0, 20.0, 20.0, 45.0 * _DEG),  # C: rotate 45 deg on the spot
+        (390.0, 0.0, 20.0, 45.0 * _DEG),  # C -> D: 20 m at 45 deg heading (combined surge/sway)
+        (510.0, 0.0, 0.0, 0.0),  # D -> A: 20 m sway with heading back to 0
+    ]},
+    description=(
+        "The four-corner box test (the standard DP trial) on a 20 m square: surge step, sway step, a 45 deg "
+        "heading change on the spot, a move at 45 deg heading and a combined move and turn back to the start; "
+        "120 s per leg."
+    ),
+))
+
+register_scenario(Scenario(
+    name="supply_tracking",
+    env_id=SUPPLY_TRACKING,
+    duration=600.0,
+    tags=("tracking", "paper", "supply"),
+    metric_kwargs={"watch_radius": 3.0},
+    description=(
+        "The paper's supply-vessel case: smooth low-speed tracking of x_r = a (1 - cos w t) in surge "
+        "(a ~ 20 m) and psi_r = a (1 - cos w t) in yaw (a ~ 20 deg), period ~ 300 s (+-20 % per episode)."
+    ),
+))
+
+register_scenario(Scenario(
+    name="tanker_mooring",
+    env_id=TANKER,
+    duration=450.0,
+    tags=("mooring", "paper", "tanker", "setpoint"),
+    reset_options={"setpoints": [
+        (0.0, -10.0, 10.0, 0.0),
+        (50.0, 0.0, 0.0, 0.0),  # the paper's case: (x, y) from (-10, 10) to the mooring equilibrium
+        (250.0, 5.0, -5.0, 5.0 * _DEG),
+    ]},
+    description=(
+        "The paper's tanker case (thruster-assisted mooring, K != 0, course-unstable hull): hold (-10, 10) m, "
+        "move to the mooring equilibrium (0, 0) at t = 50 s (paper-notes erratum 3), then to (5, -5) m, 5 deg."
+    ),
+))
+
+register_scenario(Scenario(
+    name="dgps_noise_3m",
+    env_id=SUPPLY_SK,
+    duration=300.0,
+    tags=("station-keeping", "degraded-reference", "supply"),
+    env_kwargs={"position_std": 3.0},
+    reset_options={"setpoint": (0.0, 0.0, 0.0)},
+    metric_kwargs={"watch_radius": 3.0},
+    description="Calm station keeping with a degraded position reference: 3 m DGPS noise (std).",
+))
+
+register_scenario(Scenario(
+    name="dgps_outage",
+    env_id=SUPPLY_SK,
+    duration=240.0,
+    tags=("station-keeping", "degraded-reference", "supply"),
+    env_kwargs={"outage_start": 60.0, "outage_end": 120.0},
+    reset_options={"setpoint": (0.0, 0.0, 0.0)},
+    metric_kwargs={"watch_radius": 3.0},
+    description=(
+        "Station keeping with a 60 s DGPS outage (t = 60-120 s) during which the last fix is held; drift_off "
+        "is measured over the outage."
+    ),
+))
+
+_MISMATCH_SCHEDULE = [
+    (0.0, 0.0, 0.0, 0.0),
+    (20.0, 10.0, 10.0, 20.0 * _DEG),
+    (150.0, 0.0, 0.0, 0.0),
+]
+register_scenario(Scenario(
+    name="model_mismatch_plus",
+    env_id=SUPPLY_SK,
+    duration=300.0,
+    tags=("setpoint", "robustness", "mismatch", "supply"),
+    reset_options={"setpoints": _MISMATCH_SCHEDULE},
+    policy_kwargs={"model_error": {"m_scale": 1.2, "d_scale": 0.8}},
+    description=(
+        "Set-point changes (10, 10) m / 20 deg and back with the controller's model wrong: M +20 %, D -20 % "
+        "(model-free policies are unaffected)."
+    ),
+))
+
+register_scenario(Scenario(
+    name="model_mismatch_minus",
+    env_id=SUPPLY_SK,
+    duration=300.0,
+    tags=("setpoint", "robustness", "mismatch", "supply"),
+    reset_options={"setpoints": _MISMATCH_SCHEDULE},
+    policy_kwargs={"model_error": {"m_scale": 0.8, "d_scale": 1.2}},
+    description="As model_mismatch_plus with M -20 %, D +20 %.",
+))
+
+register_scenario(Scenario(
+    name="aggressive_setpoint",
+    env_id=SUPPLY_SK,
+    duration=300.0,
+    tags=("setpoint", "saturation", "supply"),
+    reset_options={"setpoints": [(0.0, 0.0, 0.0, 0.0), (10.0, 40.0, -30.0, 90.0 * _DEG)]},
+    metric_kwargs={"settle_position_tol": 2.0, "settle_heading_tol": 3.0 * _DEG},
+    description=(
+        "A 50 m set-point jump with a 90 deg heading change at t = 10 s, far beyond what the thrusters can follow "
+        "as a step: tests saturation handling (settling band 2 m / 3 deg)."
+    ),
+))
+
+
+__all__ = [
+    "DEFAULT_EVAL_SEEDS",
+    "DEFAULT_TRAIN_SEEDS",
+    "SCENARIOS",
+    "TERMINATION_RADIUS",
+    "Scenario",
+    "get_scenario",
+    "register_scenario",
+    "select_scenarios",
+]
