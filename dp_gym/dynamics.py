@@ -48,35 +48,64 @@ def wrap_angle(a: float) -> float:
     return a - 2.0 * math.pi * math.ceil((a - math.pi) / (2.0 * math.pi))
 
 
+@numba.njit(cache=True, inline="always")
+def rotate(c: float, s: float, d: float):  # noqa: ANN201
+    """(cos(psi + d), sin(psi + d)) from (cos psi, sin psi) [-]; a Taylor series for |d| <= 0.02 rad.
+
+    The truncation error is below d^10/10! < 1e-23 there, i.e. exact in float64; larger angles
+    call the trigonometric functions.
+    """
+    if abs(d) <= 0.02:
+        d2 = d * d
+        sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0 * (1.0 - d2 / 72.0))))
+        cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)))
+    else:
+        sd = math.sin(d)
+        cd = math.cos(d)
+    return c * cd - s * sd, s * cd + c * sd
+
+
+@numba.njit(cache=True, inline="always")
+def derivative_scalar(x, y, psi, u, v, r, c, s, t0, t1, t2, vcx, vcy, params):  # noqa: ANN001, ANN201
+    """(1)-(3) on scalars: returns ``x_dot`` as a 6-tuple; ``c, s`` = cos, sin of ``psi``.
+
+    ``t0..t2`` body-frame force [N, N, N m]; ``vcx, vcy`` earth-fixed current [m/s].
+    """
+    # (2)-(3): eta_dot = J(psi) nu
+    xd = c * u - s * v
+    yd = s * u + c * v
+    # relative velocity nu_r = nu - J^T(psi) [Vc_x, Vc_y, 0]
+    ur = u - (c * vcx + s * vcy)
+    vr = v - (-s * vcx + c * vcy)
+    # (1): M nu_dot = tau - D nu_r - K eta
+    f0 = t0 - (params[P_D + 0] * ur + params[P_D + 1] * vr + params[P_D + 2] * r)
+    f1 = t1 - (params[P_D + 3] * ur + params[P_D + 4] * vr + params[P_D + 5] * r)
+    f2 = t2 - (params[P_D + 6] * ur + params[P_D + 7] * vr + params[P_D + 8] * r)
+    f0 -= params[P_K + 0] * x + params[P_K + 1] * y + params[P_K + 2] * psi
+    f1 -= params[P_K + 3] * x + params[P_K + 4] * y + params[P_K + 5] * psi
+    f2 -= params[P_K + 6] * x + params[P_K + 7] * y + params[P_K + 8] * psi
+    ud = params[P_MINV + 0] * f0 + params[P_MINV + 1] * f1 + params[P_MINV + 2] * f2
+    vd = params[P_MINV + 3] * f0 + params[P_MINV + 4] * f1 + params[P_MINV + 5] * f2
+    rd = params[P_MINV + 6] * f0 + params[P_MINV + 7] * f1 + params[P_MINV + 8] * f2
+    return xd, yd, r, ud, vd, rd
+
+
+@numba.njit(cache=True)
+def derivative_cs(x, c, s, tau, current, params, out):  # noqa: ANN001 - numba signature
+    """:func:`derivative` with ``c = cos(psi)``, ``s = sin(psi)`` supplied by the caller."""
+    d = derivative_scalar(x[0], x[1], x[2], x[3], x[4], x[5], c, s, tau[0], tau[1], tau[2], current[0], current[1],
+                          params)
+    for j in range(6):
+        out[j] = d[j]
+
+
 @numba.njit(cache=True)
 def derivative(x, tau, current, params, out):  # noqa: ANN001 - numba signature
     """Write ``x_dot`` for state ``x`` (6,), body force ``tau`` (3,) and current (2,) into ``out`` (6,).
 
     ``current`` is the earth-fixed current velocity [Vc_x, Vc_y] [m/s]. Implements (1)-(3).
     """
-    psi = x[2]
-    c = math.cos(psi)
-    s = math.sin(psi)
-    u = x[3]
-    v = x[4]
-    r = x[5]
-    # (2)-(3): eta_dot = J(psi) nu
-    out[0] = c * u - s * v
-    out[1] = s * u + c * v
-    out[2] = r
-    # relative velocity nu_r = nu - J^T(psi) [Vc_x, Vc_y, 0]
-    ur = u - (c * current[0] + s * current[1])
-    vr = v - (-s * current[0] + c * current[1])
-    # (1): M nu_dot = tau - D nu_r - K eta
-    f0 = tau[0] - (params[P_D + 0] * ur + params[P_D + 1] * vr + params[P_D + 2] * r)
-    f1 = tau[1] - (params[P_D + 3] * ur + params[P_D + 4] * vr + params[P_D + 5] * r)
-    f2 = tau[2] - (params[P_D + 6] * ur + params[P_D + 7] * vr + params[P_D + 8] * r)
-    f0 -= params[P_K + 0] * x[0] + params[P_K + 1] * x[1] + params[P_K + 2] * psi
-    f1 -= params[P_K + 3] * x[0] + params[P_K + 4] * x[1] + params[P_K + 5] * psi
-    f2 -= params[P_K + 6] * x[0] + params[P_K + 7] * x[1] + params[P_K + 8] * psi
-    out[3] = params[P_MINV + 0] * f0 + params[P_MINV + 1] * f1 + params[P_MINV + 2] * f2
-    out[4] = params[P_MINV + 3] * f0 + params[P_MINV + 4] * f1 + params[P_MINV + 5] * f2
-    out[5] = params[P_MINV + 6] * f0 + params[P_MINV + 7] * f1 + params[P_MINV + 8] * f2
+    derivative_cs(x, math.cos(x[2]), math.sin(x[2]), tau, current, params, out)
 
 
 # --- convenience numpy API (tests, analysis, notebooks) -------------------------------------
@@ -115,6 +144,9 @@ __all__ = [
     "pack_params",
     "wrap_angle",
     "derivative",
+    "derivative_cs",
+    "derivative_scalar",
+    "rotate",
     "rotation",
     "state_derivative",
     "kinetic_energy",

@@ -2,8 +2,8 @@
 
 Every episode draws one 64-bit key from the env's ``self.np_random`` at ``reset``; the noise of
 draw ``i`` in that episode is then a pure function ``normal(key, i)``: a SplitMix64 hash of
-``(key, i)`` gives two independent uniforms and Box-Muller turns each pair into two standard
-normal numbers. This makes the noise
+``(key, i)`` gives independent uniforms and Marsaglia's polar method turns each accepted pair
+into two standard normal numbers. This makes the noise
 
 * reproducible under ``reset(seed=...)`` (the key comes from ``np_random``),
 * identical between the single env and the native vector env (no shared generator state, so a
@@ -52,13 +52,20 @@ def uniform(key, i):  # noqa: ANN001
 
 @numba.njit(cache=True, inline="always")
 def normal_pair(key, i):  # noqa: ANN001
-    """Standard normal numbers for draws ``i`` and ``i + 1`` (``i`` even), by Box-Muller."""
-    i = np.int64(i)
-    u1 = uniform(key, i)
-    u2 = uniform(key, i + np.int64(1))
-    rad = math.sqrt(-2.0 * math.log(u1))
-    ang = 2.0 * math.pi * u2
-    return rad * math.cos(ang), rad * math.sin(ang)
+    """Standard normal numbers for draws ``i`` and ``i + 1`` (``i`` even), by Marsaglia's polar method.
+
+    Attempt ``j`` uses the uniforms at addresses ``64 i + 2 j`` and ``64 i + 2 j + 1``, so the
+    rejection loop stays a pure function of ``(key, i)``.
+    """
+    base = np.int64(i) * np.int64(64)
+    for j in range(32):
+        u = 2.0 * uniform(key, base + np.int64(2 * j)) - 1.0
+        v = 2.0 * uniform(key, base + np.int64(2 * j + 1)) - 1.0
+        q = u * u + v * v
+        if 0.0 < q < 1.0:
+            f = math.sqrt(-2.0 * math.log(q) / q)
+            return u * f, v * f
+    return 0.0, 0.0  # probability 0.2146^32 < 1e-21
 
 
 @numba.njit(cache=True)

@@ -58,10 +58,7 @@ K2_FORMS = ("derived", "printed")
 
 def wrap(a: np.ndarray | float) -> np.ndarray:
     """Wrap angles to (-pi, pi] [rad] (numpy, any shape)."""
-    a = np.asarray(a, dtype=np.float64)
-    w = np.mod(a + np.pi, 2.0 * np.pi)
-    w = np.where(w <= 0.0, w + 2.0 * np.pi, w)
-    return w - np.pi
+    return np.pi - np.remainder(np.pi - np.asarray(a, dtype=np.float64), 2.0 * np.pi)
 
 
 def unwrap_to(angle: np.ndarray, reference: np.ndarray) -> np.ndarray:
@@ -205,10 +202,10 @@ class ObserverGains:
     k_row_sq: np.ndarray
 
     def K1(self, psi: np.ndarray | float) -> np.ndarray:
-        """K1 at measured heading ``psi`` [rad] -> (..., 3, 3): (25) or ``J K1b J^T``."""
-        psi = np.asarray(psi, dtype=np.float64)
+        """K1 at measured heading ``psi`` [rad] -> (..., 3, 3): ``J K1b J^T`` (riccati), or the constant
+        (3, 3) ``P1^-1 Q1`` (25) of the paper design (it broadcasts against any batch)."""
         if self.design == "paper":
-            return np.broadcast_to(self.K1b, psi.shape + (3, 3))
+            return self.K1b
         J = rotation(psi)
         return J @ self.K1b @ np.swapaxes(J, -1, -2)
 
@@ -283,7 +280,7 @@ def observer_derivative(
 
 
 def _matvec(A: np.ndarray, x: np.ndarray) -> np.ndarray:
-    return np.einsum("...ij,...j->...i", A, x)
+    return np.matmul(A, np.asarray(x)[..., None])[..., 0]
 
 
 def observer_step(
@@ -292,9 +289,10 @@ def observer_step(
     """Advance ``x_hat = [eta_hat, nu_hat]`` (N, 6) by ``h`` (Bis time) with ``y``, ``tau`` (N, 3) held.
 
     With y and tau held, (10)-(11) is ``x_dot = F x + g`` with ``F = [[-K1, J], [A1 - K2, A2]]`` and
-    ``g = [K1 y; K2 y + B tau]``; one classical RK4 step. The heading of ``y`` is first moved to the
-    branch nearest ``psi_hat`` so that the (continuous, unwrapped) estimate never jumps by 2 pi.
-    Returns a new (N, 6) array.
+    ``g = [K1 y; K2 y + B tau]``. One classical RK4 step, which for a linear time-invariant system is
+    exactly the 4th-order Taylor step ``x + h (w + h/2 F (w + h/3 F (w + h/4 F w)))``, ``w = F x + g``
+    (evaluated in that nested form). The heading of ``y`` is first moved to the branch nearest
+    ``psi_hat`` so that the (continuous, unwrapped) estimate never jumps by 2 pi. Returns a new (N, 6) array.
     """
     x_hat = np.asarray(x_hat, dtype=np.float64)
     y = np.array(y, dtype=np.float64)
@@ -303,18 +301,19 @@ def observer_step(
     J = rotation(psi)
     K1 = gains.K1(psi)
     K2 = gains.K2(psi)
-    N = x_hat.shape[:-1]
-    F = np.empty(N + (6, 6))
+    F = np.empty(x_hat.shape[:-1] + (6, 6))
     F[..., :3, :3] = -K1
     F[..., :3, 3:] = J
     F[..., 3:, :3] = gains.A1 - K2
     F[..., 3:, 3:] = gains.A2
-    g = np.concatenate([_matvec(K1, y), _matvec(K2, y) + np.asarray(tau, dtype=np.float64) @ gains.B.T], axis=-1)
-    k1 = _matvec(F, x_hat) + g
-    k2 = _matvec(F, x_hat + 0.5 * h * k1) + g
-    k3 = _matvec(F, x_hat + 0.5 * h * k2) + g
-    k4 = _matvec(F, x_hat + h * k3) + g
-    return x_hat + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    g = np.empty_like(x_hat)
+    g[..., :3] = _matvec(K1, y)
+    g[..., 3:] = _matvec(K2, y) + np.asarray(tau, dtype=np.float64) @ gains.B.T
+    w = _matvec(F, x_hat) + g
+    p = w + (0.25 * h) * _matvec(F, w)
+    p = w + (h / 3.0) * _matvec(F, p)
+    p = w + (0.5 * h) * _matvec(F, p)
+    return x_hat + h * p
 
 
 # --- SI boundary --------------------------------------------------------------------------------

@@ -8,10 +8,12 @@ local relative error of order (0.0087)^5/120 ~ 4e-13; the default is therefore `
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
-from dp_gym.dynamics import derivative, pack_params
+from dp_gym.dynamics import derivative_scalar, pack_params, rotate
 from dp_gym.vessel import Vessel
 
 
@@ -20,27 +22,44 @@ def rk4_step(x, tau, current, params, dt, substeps, work):  # noqa: ANN001
     """Advance ``x`` (6,) in place by ``dt`` [s] with ``substeps`` classical RK4 steps.
 
     ``tau`` and ``current`` are held constant over ``dt`` (zero-order hold). ``work`` is a
-    scratch array of shape (5, 6).
+    scratch array with at least 2 entries: on return ``work[0:2]`` holds (cos, sin) of the new
+    heading. cos/sin of the heading are evaluated once at the start of the step; the stage
+    headings are reached by exact small-angle rotations (:func:`dp_gym.dynamics.rotate`).
     """
     h = dt / substeps
-    k1 = work[0]
-    k2 = work[1]
-    k3 = work[2]
-    k4 = work[3]
-    xt = work[4]
+    t0, t1, t2 = tau[0], tau[1], tau[2]
+    vcx, vcy = current[0], current[1]
+    p = params
+    X, Y, PSI, U, V, R = x[0], x[1], x[2], x[3], x[4], x[5]
+    psi0 = PSI
+    c0 = math.cos(psi0)
+    s0 = math.sin(psi0)
     for _ in range(substeps):
-        derivative(x, tau, current, params, k1)
-        for j in range(6):
-            xt[j] = x[j] + 0.5 * h * k1[j]
-        derivative(xt, tau, current, params, k2)
-        for j in range(6):
-            xt[j] = x[j] + 0.5 * h * k2[j]
-        derivative(xt, tau, current, params, k3)
-        for j in range(6):
-            xt[j] = x[j] + h * k3[j]
-        derivative(xt, tau, current, params, k4)
-        for j in range(6):
-            x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        c, s = rotate(c0, s0, PSI - psi0)
+        a0, a1, a2, a3, a4, a5 = derivative_scalar(X, Y, PSI, U, V, R, c, s, t0, t1, t2, vcx, vcy, p)
+        hh = 0.5 * h
+        c, s = rotate(c0, s0, PSI + hh * a2 - psi0)
+        b0, b1, b2, b3, b4, b5 = derivative_scalar(
+            X + hh * a0, Y + hh * a1, PSI + hh * a2, U + hh * a3, V + hh * a4, R + hh * a5, c, s, t0, t1, t2, vcx, vcy,
+            p)
+        c, s = rotate(c0, s0, PSI + hh * b2 - psi0)
+        e0, e1, e2, e3, e4, e5 = derivative_scalar(
+            X + hh * b0, Y + hh * b1, PSI + hh * b2, U + hh * b3, V + hh * b4, R + hh * b5, c, s, t0, t1, t2, vcx, vcy,
+            p)
+        c, s = rotate(c0, s0, PSI + h * e2 - psi0)
+        f0, f1, f2, f3, f4, f5 = derivative_scalar(
+            X + h * e0, Y + h * e1, PSI + h * e2, U + h * e3, V + h * e4, R + h * e5, c, s, t0, t1, t2, vcx, vcy, p)
+        w = h / 6.0
+        X += w * (a0 + 2.0 * b0 + 2.0 * e0 + f0)
+        Y += w * (a1 + 2.0 * b1 + 2.0 * e1 + f1)
+        PSI += w * (a2 + 2.0 * b2 + 2.0 * e2 + f2)
+        U += w * (a3 + 2.0 * b3 + 2.0 * e3 + f3)
+        V += w * (a4 + 2.0 * b4 + 2.0 * e4 + f4)
+        R += w * (a5 + 2.0 * b5 + 2.0 * e5 + f5)
+    x[0], x[1], x[2], x[3], x[4], x[5] = X, Y, PSI, U, V, R
+    c, s = rotate(c0, s0, PSI - psi0)
+    work[0] = c
+    work[1] = s
 
 
 def simulate(
@@ -59,7 +78,7 @@ def simulate(
     x = np.array(x0, dtype=np.float64)
     out = np.empty((n_steps + 1, 6))
     out[0] = x
-    work = np.empty((5, 6))
+    work = np.empty(2)
     for k in range(n_steps):
         rk4_step(x, np.ascontiguousarray(tau[k]), cur, params, dt, substeps, work)
         out[k + 1] = x

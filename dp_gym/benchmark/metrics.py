@@ -317,7 +317,8 @@ METRIC_NAMES: tuple[str, ...] = (
     "est_velocity_rms",
     "est_yaw_rate_rms",
 )
-"""Every key :func:`episode_metrics` may return (the ``est_*`` ones only for policies with an estimate)."""
+"""Every key :func:`episode_metrics` may return (``drift_off`` only with a drift window, the ``est_*`` ones only
+for policies with an estimate)."""
 
 
 def episode_metrics(
@@ -334,14 +335,16 @@ def episode_metrics(
     settle_position_tol: float = 1.0,
     settle_heading_tol: float = np.deg2rad(2.0),
     change_times: Sequence[float] | np.ndarray | None = None,
-    drift_window: tuple[float, float] | None = None,
+    drift_window: tuple[float, float] | str | None = None,
 ) -> dict[str, float]:
     """All metrics of one episode (keys :data:`METRIC_NAMES`; units in the single-metric docstrings).
 
     ``pos_*``/``heading_*`` are :func:`rms`, :func:`iae`, :func:`max_abs` of ``e_p`` [m] and ``e_psi``
-    [rad]; ``settling_time`` is :func:`settling_time` [s] over ``change_times`` (detected from ``eta_d``
-    with :func:`setpoint_change_times` when None); ``watch_fraction`` is :func:`watch_circle_fraction`;
-    ``drift_off`` is :func:`drift_off` over ``drift_window``; ``thrust_use`` is :func:`thrust_use` [s] and
+    [rad]; ``settling_time`` is :func:`settling_time` [s] over the set-point ``change_times`` (detected from
+    ``eta_d`` with :func:`setpoint_change_times` when None; the episode start counts only when there is no
+    change, i.e. then it is the time to remove the initial offset); ``watch_fraction`` is :func:`watch_circle_fraction`;
+    ``drift_off`` is :func:`drift_off` over ``drift_window`` (``(t_a, t_b)`` [s], ``"episode"`` for the
+    whole episode, or None: not applicable, key omitted); ``thrust_use`` is :func:`thrust_use` [s] and
     ``thrust_mean = thrust_use / (t_end - t_0)`` [-] in [0, 3]; ``thrust_variation`` is
     :func:`thrust_variation` [-] and ``thrust_variation_rate`` the same per second [1/s]; ``est_*`` are
     :func:`estimation_errors` when ``eta_hat`` is given.
@@ -363,12 +366,20 @@ def episode_metrics(
         "heading_rms": rms(t, e_psi),
         "heading_iae": iae(t, e_psi),
         "heading_max": max_abs(e_psi),
-        "settling_time": settling_time(t, e_p, e_psi, change_times, settle_position_tol, settle_heading_tol),
+        "settling_time": settling_time(
+            t, e_p, e_psi, change_times, settle_position_tol, settle_heading_tol, include_start=len(change_times) == 0
+        ),
         "watch_fraction": watch_circle_fraction(t, e_p, watch_radius),
-        "drift_off": drift_off(t, eta, drift_window),
         "thrust_use": thrust_use(t, tau, tau_max),
         "thrust_variation": thrust_variation(tau, tau_max),
     }
+    if drift_window is not None:
+        if isinstance(drift_window, str):
+            if drift_window != "episode":
+                raise ValueError(f"drift_window must be (t_a, t_b), 'episode' or None, got {drift_window!r}")
+            out["drift_off"] = drift_off(t, eta, None)
+        else:
+            out["drift_off"] = drift_off(t, eta, drift_window)
     out["thrust_mean"] = out["thrust_use"] / duration
     out["thrust_variation_rate"] = out["thrust_variation"] / duration
     if eta_hat is not None:

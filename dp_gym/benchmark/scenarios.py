@@ -63,8 +63,8 @@ class Scenario:
         policy_kwargs: how the *policy* is built; ``model_error={"m_scale": s_m, "d_scale": s_d}`` gives the
             policy ``vessel.with_model_error(s_m, s_d)`` instead of the true vessel (model mismatch).
         metric_kwargs: overrides of :func:`dp_gym.benchmark.metrics.episode_metrics` (``watch_radius`` [m],
-            ``settle_position_tol`` [m], ``settle_heading_tol`` [rad], ``drift_window`` (s, s)); the drift
-            window defaults to the DGPS outage when the scenario has one.
+            ``settle_position_tol`` [m], ``settle_heading_tol`` [rad], ``drift_window`` ``(s, s)`` or
+            ``"episode"``); see :meth:`resolved_metric_kwargs` for the defaults.
     """
 
     name: str
@@ -164,7 +164,8 @@ class Scenario:
 
     # --- metrics ------------------------------------------------------------------------------
     def resolved_metric_kwargs(self) -> dict[str, Any]:
-        """Metric parameters with defaults: watch circle 5 m, settling band 1 m / 2 deg, drift window = outage."""
+        """Metric parameters with defaults: watch circle 5 m, settling band 1 m / 2 deg, drift window = the DGPS
+        outage if any, else the whole episode for a constant set-point (``"episode"``), else none."""
         out: dict[str, Any] = {
             "watch_radius": 5.0,
             "settle_position_tol": 1.0,
@@ -174,6 +175,8 @@ class Scenario:
         start, end = self.env_kwargs.get("outage_start", 0.0), self.env_kwargs.get("outage_end", 0.0)
         if end > start:
             out["drift_window"] = (float(start), float(end))
+        elif self.reset_options and "setpoint" in self.reset_options:
+            out["drift_window"] = "episode"
         out.update(self.metric_kwargs)
         return out
 
@@ -231,7 +234,7 @@ def get_scenario(name: str | Scenario) -> Scenario:
 
 
 def select_scenarios(selectors: Iterable[str] | None = None) -> list[Scenario]:
-    """Scenarios by name or by ``tag:TAG`` (registry order, no duplicates); None or ``all`` = every one."""
+    """Scenarios by name or by ``tag:TAG`` (in the order given, no duplicates); None or ``all`` = every one."""
     if selectors is None:
         return list(SCENARIOS.values())
     chosen: dict[str, Scenario] = {}
@@ -247,7 +250,7 @@ def select_scenarios(selectors: Iterable[str] | None = None) -> list[Scenario]:
             chosen.update(hits)
         else:
             chosen[sel] = get_scenario(sel)
-    return [SCENARIOS.get(n, chosen[n]) for n in chosen]
+    return list(chosen.values())
 
 
 # --- the built-in suite ---------------------------------------------------------------------------

@@ -25,7 +25,7 @@ from typing import Any
 import numba
 import numpy as np
 
-from dp_gym.dynamics import N_PARAMS, pack_params, wrap_angle
+from dp_gym.dynamics import N_PARAMS, pack_params, rotate, wrap_angle
 from dp_gym.envs.config import MAX_SETPOINTS, DPEnvConfig
 from dp_gym.noise import SLOT_MEAS, SLOT_PROCESS, SLOTS_PER_STEP, draw_key, normal_pair, normals
 from dp_gym.simulator import rk4_step
@@ -46,11 +46,8 @@ A_R_THR = 22
 A_T = 23  # time [s]
 A_REW = 24  # reward
 A_TERM = 25  # 1.0 when terminated (drift-off or non-finite state)
-A_TRUTH = 26  # end of the ground-truth part
-A_WORK = 26  # 30: RK4 scratch (5, 6)
-A_FORCE = 56  # 3: force scratch
-A_NOISE = 59  # 3: noise scratch
-AUX_DIM = 62
+AUX_DIM = 26
+A_TRUTH = AUX_DIM  # end of the ground-truth part
 
 # scalar-settings layout (offsets inside the parameter vector's cfg block)
 C_DT, C_SUB, C_PPER, C_HPER, C_WATCH, C_W0, C_W1, C_W2, C_PSCALE, C_HSCALE = range(10)
@@ -69,7 +66,9 @@ S_OUT = 26  # 2: DGPS outage [start, end] [s]
 S_CUR = 28  # 2: earth-fixed current [m/s]
 S_SPT = 30  # MAX_SETPOINTS: set-point times [s] (+inf unused)
 S_SPV = S_SPT + MAX_SETPOINTS  # 3 * MAX_SETPOINTS: set-points [x, y, psi]
-S_DIM = S_SPV + 3 * MAX_SETPOINTS
+S_YCS = S_SPV + 3 * MAX_SETPOINTS  # 2: cos, sin of the held measured heading
+S_SPCS = S_YCS + 2  # 2 * MAX_SETPOINTS: cos, sin of each set-point heading
+S_DIM = S_SPCS + 2 * MAX_SETPOINTS
 
 # parameter vector layout: dynamics params, tau_max, cfg
 P_DYN = 0
@@ -100,7 +99,8 @@ class Batch:
         self.outage = S[:, S_OUT : S_OUT + 2]
         self.current = S[:, S_CUR : S_CUR + 2]
         self.sp_t = S[:, S_SPT : S_SPT + MAX_SETPOINTS]
-        self.sp_v = S[:, S_SPV:S_DIM].reshape(n, MAX_SETPOINTS, 3)
+        self.sp_v = S[:, S_SPV:S_YCS].reshape(n, MAX_SETPOINTS, 3)
+        self.sp_cs = S[:, S_SPCS:S_DIM].reshape(n, MAX_SETPOINTS, 2)
 
 
 def param_vector(cfg: DPEnvConfig) -> np.ndarray:
@@ -125,8 +125,10 @@ def param_vector(cfg: DPEnvConfig) -> np.ndarray:
 
 @numba.njit(cache=True)
 def _reference(t, row, out):  # noqa: ANN001
-    """Reference at time t: set-point schedule plus a * (1 - cos(w t)) per DOF -> out[0:9]
-    (eta_r, eta_r_dot, eta_r_ddot)."""
+    """Reference at time t: set-point schedule plus a * (1 - cos(w t)) per DOF.
+
+    Writes (eta_r, eta_r_dot, eta_r_ddot) to out[0:9]; returns (cos psi_r, sin psi_r).
+    """
     j = 0
     for m in range(1, MAX_SETPOINTS):
         if row[S_SPT + m] <= t:
@@ -147,11 +149,17 @@ def _reference(t, row, out):  # noqa: ANN001
             out[d] = base
             out[3 + d] = 0.0
             out[6 + d] = 0.0
+    if row[S_TRAJ + 2] != 0.0:
+        return math.cos(out[2]), math.sin(out[2])
+    return row[S_SPCS + 2 * j], row[S_SPCS + 2 * j + 1]
 
 
 @numba.njit(cache=True)
-def _measure(row, P, force):  # noqa: ANN001
-    """Update the held measurement of one env at its step index (a fix when due, or when ``force``)."""
+def _measure(row, P, force, c, s):  # noqa: ANN001
+    """Update the held measurement of one env at its step index (a fix when due, or when ``force``).
+
+    ``c, s`` are cos/sin of the true heading, used to form cos/sin of the measured heading.
+    """
     k = np.int64(row[S_K])
     t = k * P[P_CFG + C_DT]
     pper = np.int64(P[P_CFG + C_PPER])
@@ -167,10 +175,14 @@ def _measure(row, P, force):  # noqa: ANN001
         row[S_Y] = row[S_X] + row[S_SIG] * n0
         row[S_Y + 1] = row[S_X + 1] + row[S_SIG + 1] * n1
     if force or k % hper == 0:
-        n2 = 0.0
+        e = 0.0
         if row[S_SIG + 2] > 0.0:
             n2, _ = normal_pair(key, slot + 2)
-        row[S_Y + 2] = row[S_X + 2] + row[S_SIG + 2] * n2
+            e = row[S_SIG + 2] * n2
+        row[S_Y + 2] = row[S_X + 2] + e
+        yc, ys = rotate(c, s, e)
+        row[S_YCS] = yc
+        row[S_YCS + 1] = ys
 
 
 @numba.njit(cache=True)
@@ -178,19 +190,19 @@ def _observe(row, P, a_thr, o, aux):  # noqa: ANN001
     """Write obs ``o`` (14,) and ground truth ``aux`` (AUX_DIM,) of one env at its current step."""
     t = row[S_K] * P[P_CFG + C_DT]
     ref = aux[A_ETA_D : A_ETA_D + 9]
-    _reference(t, row, ref)
+    cr, sr = _reference(t, row, ref)
     for j in range(6):
         aux[A_ETA + j] = row[S_X + j]
     for j in range(3):
         aux[A_TAU + j] = row[S_TAU + j]
     o[0] = row[S_Y]
     o[1] = row[S_Y + 1]
-    o[2] = math.cos(row[S_Y + 2])
-    o[3] = math.sin(row[S_Y + 2])
+    o[2] = row[S_YCS]
+    o[3] = row[S_YCS + 1]
     o[4] = ref[0]
     o[5] = ref[1]
-    o[6] = math.cos(ref[2])
-    o[7] = math.sin(ref[2])
+    o[6] = cr
+    o[7] = sr
     for j in range(6):
         o[8 + j] = ref[3 + j]
     ex = row[S_X] - ref[0]
@@ -220,8 +232,9 @@ def _observe(row, P, a_thr, o, aux):  # noqa: ANN001
 def reset_kernel(rows, S, P, obs, aux):  # noqa: ANN001
     """Initial (forced) measurement and observation of freshly reset rows (thrust term = 1)."""
     for i in rows:
-        _measure(S[i], P, True)
-        _observe(S[i], P, 0.0, obs[i], aux[i])
+        row = S[i]
+        _measure(row, P, True, math.cos(row[S_X + 2]), math.sin(row[S_X + 2]))
+        _observe(row, P, 0.0, obs[i], aux[i])
 
 
 @numba.njit(cache=True)
@@ -239,14 +252,14 @@ def step_kernel(actions, active, S, P, obs, aux):  # noqa: ANN001
     dt = P[P_CFG + C_DT]
     sub = np.int64(P[P_CFG + C_SUB])
     dyn = P[P_DYN:N_PARAMS]
+    work = np.empty(2)
+    force = np.empty(3)
+    noise = np.empty(3)
     for i in range(n):
         if not active[i]:
             continue
         row = S[i]
         ax = aux[i]
-        work = ax[A_WORK : A_WORK + 30].reshape((5, 6))
-        force = ax[A_FORCE : A_FORCE + 3]
-        noise = ax[A_NOISE : A_NOISE + 3]
         a_thr = 0.0
         for j in range(3):
             a = min(1.0, max(-1.0, np.float64(actions[i, j])))
@@ -263,7 +276,7 @@ def step_kernel(actions, active, S, P, obs, aux):  # noqa: ANN001
                 force[j] += row[S_SIG + 3 + j] * noise[j]
         rk4_step(row[S_X : S_X + 6], force, row[S_CUR : S_CUR + 2], dyn, dt, sub, work)
         row[S_K] = k + 1
-        _measure(row, P, False)
+        _measure(row, P, False, work[0], work[1])
         _observe(row, P, a_thr, obs[i], ax)
     return -1
 
@@ -379,6 +392,8 @@ def reset_row(b: Batch, i: int, rng: np.random.Generator, cfg: DPEnvConfig, opti
     b.k[i] = 0
     b.sp_t[i] = sp_t
     b.sp_v[i] = sp_v
+    b.sp_cs[i, :, 0] = np.cos(sp_v[:, 2])
+    b.sp_cs[i, :, 1] = np.sin(sp_v[:, 2])
     b.traj[i] = traj
     b.sig[i, :2] = pos_std
     b.sig[i, 2] = head_std

@@ -1,0 +1,176 @@
+"""Throughput benchmark (``dp-gym speed``): every figure as a ratio measured in the same run.
+
+Figures (targets from the project's issues):
+
+* single env through ``gym.make`` with pre-sampled actions vs ``Pendulum-v1`` (target >= 6x);
+* native vector env at N envs on one thread, env-steps/s (target >= 10M at N >= 16384) and vs
+  Gymnasium's own ``CartPoleVectorEnv`` at the same N (target >= 0.6x);
+* closed loop: native vector env + the batched reference controller (target >= 5M steps/s);
+* memory per env and how time per env-step scales with N.
+
+Compile time of the numba kernels is measured separately (first call) and excluded.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import dp_gym  # noqa: F401  (registers the ids)
+from dp_gym.envs import DPVectorEnv
+
+SINGLE_ID = "dp_gym/SupplyStationKeeping-v0"
+
+
+def _single_env_rate(env_id: str, n_steps: int, seed: int = 0) -> float:
+    env = gym.make(env_id)
+    env.reset(seed=seed)
+    env.action_space.seed(seed)
+    actions = [env.action_space.sample() for _ in range(n_steps)]
+    for a in actions[:500]:  # warm-up (passive checker, caches)
+        _, _, te, tr, _ = env.step(a)
+        if te or tr:
+            env.reset()
+    t0 = time.perf_counter()
+    for a in actions:
+        _, _, te, tr, _ = env.step(a)
+        if te or tr:
+            env.reset()
+    return n_steps / (time.perf_counter() - t0)
+
+
+def _vector_rate(make: Any, n_envs: int, min_seconds: float, with_noise: bool = True) -> float:
+    venv = make(n_envs)
+    venv.reset(seed=0)
+    rng = np.random.default_rng(0)
+    acts = [venv.action_space.sample() if rng is None else
+            rng.uniform(-1, 1, size=venv.action_space.shape).astype(venv.action_space.dtype) for _ in range(4)]
+    venv.step(acts[0])
+    steps = 0
+    t0 = time.perf_counter()
+    while True:
+        for a in acts:
+            venv.step(a)
+        steps += len(acts)
+        el = time.perf_counter() - t0
+        if el >= min_seconds:
+            break
+    return steps * n_envs / el
+
+
+def _dp_vec(n: int) -> DPVectorEnv:
+    return DPVectorEnv(num_envs=n, with_info=False, max_episode_steps=3000)
+
+
+def _cartpole_vec(n: int) -> Any:
+    from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv
+
+    return CartPoleVectorEnv(num_envs=n)
+
+
+def _closed_loop_rate(n_envs: int, min_seconds: float, policy_path: str) -> float:
+    mod, cls = policy_path.split(":")
+    policy_cls = getattr(importlib.import_module(mod), cls)
+    venv = DPVectorEnv(num_envs=n_envs, with_info=False, max_episode_steps=3000)
+    obs, _ = venv.reset(seed=0)
+    policy = policy_cls.from_env(venv)
+    state = None
+    start = np.ones(n_envs, dtype=bool)
+    actions, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
+    steps = 0
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < min_seconds:
+        obs, _, te, tr, _ = venv.step(actions)
+        start = te | tr
+        actions, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
+        steps += 1
+    return steps * n_envs / (time.perf_counter() - t0)
+
+
+def _compile_time() -> float:
+    """Seconds of the first step of a fresh kernel (cached compiled code makes this small)."""
+    t0 = time.perf_counter()
+    env = DPVectorEnv(num_envs=2)
+    env.reset(seed=0)
+    env.step(np.zeros((2, 3), dtype=np.float32))
+    return time.perf_counter() - t0
+
+
+def run(quick: bool = False, closed_loop_policy: str = "baselines.reference:ReferencePolicy",
+        n_vec: int = 16384, out: Path | None = None) -> dict[str, Any]:
+    """Measure every figure; returns a dict and prints a Markdown table."""
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+    res: dict[str, Any] = {"first_call_s": _compile_time()}
+    n_single = 20_000 if quick else 100_000
+    pend = _single_env_rate("Pendulum-v1", n_single)
+    cart = _single_env_rate("CartPole-v1", n_single)
+    dp = _single_env_rate(SINGLE_ID, n_single)
+    res.update(pendulum_sps=pend, cartpole_sps=cart, dp_single_sps=dp, single_ratio_pendulum=dp / pend)
+    secs = 1.0 if quick else 3.0
+    vec = _vector_rate(_dp_vec, n_vec, secs)
+    cp = _vector_rate(_cartpole_vec, n_vec, secs)
+    res.update(n_vec=n_vec, dp_vec_sps=vec, cartpole_vec_sps=cp, vec_ratio_cartpole=vec / cp)
+    try:
+        res["closed_loop_sps"] = _closed_loop_rate(n_vec, secs, closed_loop_policy)
+    except Exception as exc:  # noqa: BLE001 - report, do not hide
+        res["closed_loop_error"] = f"{type(exc).__name__}: {exc}"
+    scaling = {}
+    Ns = [1, 16, 256, 4096, 65536] + ([] if quick else [1 << 20])
+    for n in Ns:
+        scaling[n] = _vector_rate(_dp_vec, n, 0.5 if quick else 1.5)
+    res["scaling_sps"] = scaling
+    env = DPVectorEnv(num_envs=1024)
+    k = env._kernel
+    per_env = (k.b.S.nbytes + k.obs.nbytes + k.aux.nbytes + k.all_active.nbytes) / 1024
+    res["bytes_per_env"] = per_env
+    _print(res)
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "speed.json").write_text(json.dumps(res, indent=2, default=str))
+        (out / "command.txt").write_text(" ".join(sys.argv) + "\n")
+    return res
+
+
+def _print(r: dict[str, Any]) -> None:
+    rows = [
+        ("single env (gym.make) vs Pendulum-v1", f"{r['dp_single_sps']:,.0f} steps/s = {r['single_ratio_pendulum']:.2f}x "
+         f"(Pendulum {r['pendulum_sps']:,.0f}, CartPole {r['cartpole_sps']:,.0f})", ">= 6x"),
+        (f"native vector env, N={r['n_vec']}, 1 thread", f"{r['dp_vec_sps'] / 1e6:.2f} M steps/s", ">= 10 M"),
+        ("  vs CartPoleVectorEnv, same N", f"{r['vec_ratio_cartpole']:.2f}x (CartPole {r['cartpole_vec_sps'] / 1e6:.2f} M)",
+         ">= 0.6x"),
+        ("closed loop (vector env + batched reference)",
+         f"{r['closed_loop_sps'] / 1e6:.2f} M steps/s" if "closed_loop_sps" in r else r.get("closed_loop_error", "-"),
+         ">= 5 M"),
+        ("memory per env", f"{r['bytes_per_env']:.0f} bytes", "-"),
+        ("first call (compile or cache load)", f"{r['first_call_s']:.2f} s", "-"),
+    ]
+    print("| figure | measured | target |\n|---|---|---|")
+    for a, b, c in rows:
+        print(f"| {a} | {b} | {c} |")
+    print("\n| N | M env-steps/s | ns per env-step |\n|---|---|---|")
+    for n, sps in r["scaling_sps"].items():
+        print(f"| {n} | {sps / 1e6:.3f} | {1e9 / sps:.1f} |")
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="dp-gym speed", description=__doc__.split("\n")[0])
+    p.add_argument("--quick", action="store_true", help="shorter timings (about 20 s)")
+    p.add_argument("--num-envs", type=int, default=16384, help="N for the vector-env figures")
+    p.add_argument("--policy", default="baselines.reference:ReferencePolicy", help="closed-loop policy import path")
+    p.add_argument("--out", type=Path, default=None, help="folder for speed.json and command.txt")
+    a = p.parse_args(argv)
+    run(quick=a.quick, closed_loop_policy=a.policy, n_vec=a.num_envs, out=a.out)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

@@ -1,0 +1,109 @@
+"""Gymnasium wrappers.
+
+:class:`ObserverWrapper` runs the paper's nonlinear observer (10)-(11) (:mod:`dp_gym.observer`) next to a
+dp_gym env and appends its estimate to the observation, so learned policies can use the paper's estimator::
+
+    obs[0:14]   the env's observation (docs/design.md)
+    obs[14:21]  [x_hat, y_hat, cos psi_hat, sin psi_hat, u_hat, v_hat, r_hat]   SI (m, m, -, -, m/s, m/s, rad/s)
+
+Timing (the same as :class:`baselines.reference.ReferencePolicy`): at ``reset`` the estimate is
+``eta_hat = y_0``, ``nu_hat = 0``. After ``step(a_k)`` the observer is advanced over ``dt`` with the measurement
+``y_k`` of the previous observation and the applied force ``tau_k`` held (``info["tau"]``; if the env does not
+report it, ``clip(a_k, -1, 1) * vessel.tau_max``), so the estimate appended to observation ``k+1`` is the
+prediction for ``t_{k+1}`` from ``y_0..y_k``. The appended values are clipped into the observation space (the
+env's position bounds and reference-rate bounds), which only matters for a diverging (literal, course-unstable)
+observer. The measured heading arrives as (cos, sin) and is recovered with
+``atan2`` and unwrapped against the estimate.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from dp_gym.observer import ObserverConfig, observer_gains, observer_step_si, unwrap_to
+from dp_gym.vessel import Vessel
+
+ESTIMATE_DIM = 7
+
+
+def _measurement(obs: np.ndarray) -> np.ndarray:
+    obs = np.asarray(obs, dtype=np.float64)
+    return np.array([obs[0], obs[1], np.arctan2(obs[3], obs[2])])
+
+
+class ObserverWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
+    """Append the nonlinear observer's estimate (7 values, SI, float32) to a dp_gym env's observation.
+
+    Args:
+        env: a dp_gym env (``env.unwrapped.vessel`` and ``env.unwrapped.dt`` are used).
+        vessel: the observer's model (default: the env's vessel; pass another to study model error).
+        config: observer design. Default ``ObserverConfig(design="auto")``: the paper-literal design
+            (25)-(26) for course-stable vessels and the Riccati variant for course-unstable ones (the
+            literal observer's error diverges on the tanker, paper-notes erratum 5). Use
+            ``ObserverConfig(design="paper")`` for the literal design everywhere.
+    """
+
+    def __init__(self, env: gym.Env, vessel: Vessel | None = None, config: ObserverConfig | None = None) -> None:
+        gym.utils.RecordConstructorArgs.__init__(self, vessel=vessel, config=config)
+        gym.Wrapper.__init__(self, env)
+        base = env.unwrapped
+        self.env_vessel: Vessel = base.vessel
+        self.vessel: Vessel = vessel if vessel is not None else self.env_vessel
+        self.dt = float(base.dt)
+        self.observer_config = config if config is not None else ObserverConfig(design="auto")
+        self.gains = observer_gains(self.vessel, self.observer_config)
+        space = env.observation_space
+        if not isinstance(space, gym.spaces.Box) or len(space.shape) != 1:
+            raise ValueError(f"ObserverWrapper needs a 1-D Box observation space, got {space}")
+        # bounds of the estimate: the env's bounds of the measured position (0, 1) and of the reference rates
+        # (8..10) when finite, else +-1e4 m and +-[20 m/s, 20 m/s, 2 rad/s]; the estimate is clipped into them
+        hi_env = np.asarray(space.high, dtype=np.float64)
+        pos = hi_env[0:2] if hi_env.shape[0] >= 2 and np.all(np.isfinite(hi_env[0:2])) else np.array([1e4, 1e4])
+        rate = hi_env[8:11] if hi_env.shape[0] >= 11 and np.all(np.isfinite(hi_env[8:11])) else np.array([20, 20, 2.0])
+        self._est_high = np.concatenate([pos, [1.0, 1.0], rate])
+        low = np.concatenate([space.low, -self._est_high]).astype(np.float32)
+        high = np.concatenate([space.high, self._est_high]).astype(np.float32)
+        self.observation_space = gym.spaces.Box(low=low, high=high, dtype=np.float32)
+        self.x_hat = np.zeros((1, 6))
+        self._y = np.zeros(3)
+
+    @property
+    def eta_hat(self) -> np.ndarray:
+        """Current estimate [x, y, psi] (SI, psi continuous)."""
+        return self.x_hat[0, :3].copy()
+
+    @property
+    def nu_hat(self) -> np.ndarray:
+        """Current estimate [u, v, r] (SI)."""
+        return self.x_hat[0, 3:].copy()
+
+    def _augment(self, obs: np.ndarray) -> np.ndarray:
+        e = self.x_hat[0]
+        est = np.array([e[0], e[1], np.cos(e[2]), np.sin(e[2]), e[3], e[4], e[5]])
+        est = np.clip(est, -self._est_high, self._est_high)
+        return np.concatenate([np.asarray(obs, dtype=np.float32), est.astype(np.float32)])
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._y = _measurement(obs)
+        self.x_hat = np.concatenate([self._y, np.zeros(3)])[None]
+        return self._augment(obs), info
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if isinstance(info, dict) and "tau" in info:
+            tau = np.asarray(info["tau"], dtype=np.float64)
+        else:
+            a = np.clip(np.asarray(action, dtype=np.float64).reshape(3), -1.0, 1.0)
+            tau = a * self.env_vessel.tau_max
+        y = self._y.copy()
+        y[2] = unwrap_to(y[2], self.x_hat[0, 2])
+        self.x_hat = observer_step_si(self.x_hat, y[None], tau[None], self.dt, self.vessel, self.gains)  # (10)-(11)
+        self._y = _measurement(obs)
+        return self._augment(obs), reward, terminated, truncated, info
+
+
+__all__ = ["ESTIMATE_DIM", "ObserverWrapper"]
