@@ -21,10 +21,12 @@ import math
 import numba
 import numpy as np
 
-SLOTS_PER_STEP = 16
+SLOTS_PER_STEP = 32
 SLOT_PROCESS = 0  # 3 draws: body-frame process-noise force over [t_k, t_k+1)
 SLOT_MEAS = 4  # 3 draws: DGPS x, y and gyro heading noise at t_k
-SLOT_DIST = 8  # 8 draws reserved for disturbance processes (current, bias, wind, waves)
+SLOT_DIST = 8  # 6 draws: current speed, direction, bias (3), gust
+SLOT_WAVE = 14  # 6 draws: wave-frequency filters (2 per DOF)
+# slots 20..31 are reserved
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -102,6 +104,7 @@ __all__ = [
     "SLOT_DIST",
     "SLOT_MEAS",
     "SLOT_PROCESS",
+    "SLOT_WAVE",
     "draw_key",
     "normal_pair",
     "normals",

@@ -53,6 +53,22 @@ class DPEnvConfig:
             of ``vessel.tau_max`` per DOF (the paper's "white noise added to the ship dynamics").
         current_speed [m/s], current_direction [rad, earth frame, direction the current goes to]:
             constant ocean current entering the damping through the relative velocity.
+    Disturbances (all off by default; see :mod:`dp_gym.disturbances` for the models):
+        current_speed_std [m/s], current_direction_std [rad], current_time_constant [s]: first-order
+            Gauss-Markov variation of the current speed and direction around their means.
+        bias_mean, bias_std: earth-frame slowly varying bias force, mean and stationary std as
+            fractions of ``tau_max`` per DOF; bias_time_constant [s].
+        wind_speed [m/s], wind_direction [rad, the direction the air moves to], wind_gust_std [m/s],
+            wind_gust_time_constant [s], wind_area_frontal, wind_area_lateral [m^2] (0: 0.03 L^2, 0.12 L^2).
+        wave_height (significant, H_s) [m] (0: no waves), wave_period (peak, T_p) [s], wave_damping
+            (relative damping of the shaping filter): wave-frequency motion added to the measurement.
+    Actuators (see :mod:`dp_gym.actuators`):
+        actuation: ``"generalized"`` (action = tau / tau_max), ``"allocated"`` (the same action,
+            distributed over the vessel's thrusters with saturation) or ``"thrusters"`` (action =
+            each thruster's force / its limit).
+        thrust_time_constant [s] (0: instantaneous), thrust_rate_limit [fraction of the limit per s]
+            (0: none): first-order thrust dynamics, per thruster or per DOF.
+        failed_thrusters (indices into the thruster list), failure_time [s]: thrusters lost from then on.
     Reward and termination:
         watch_radius: drift-off radius [m] around the reference position; leaving it terminates.
         reward_weights: weights of the (position, heading, thrust) terms; each term is in [0, 1].
@@ -81,6 +97,26 @@ class DPEnvConfig:
     process_noise: float = 0.01
     current_speed: float = 0.0
     current_direction: float = 0.0
+    current_speed_std: float = 0.0
+    current_direction_std: float = 0.0
+    current_time_constant: float = 600.0
+    bias_mean: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    bias_std: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    bias_time_constant: float = 1000.0
+    wind_speed: float = 0.0
+    wind_direction: float = 0.0
+    wind_gust_std: float = 0.0
+    wind_gust_time_constant: float = 30.0
+    wind_area_frontal: float = 0.0
+    wind_area_lateral: float = 0.0
+    wave_height: float = 0.0
+    wave_period: float = 9.0
+    wave_damping: float = 0.1
+    actuation: str = "generalized"
+    thrust_time_constant: float = 0.0
+    thrust_rate_limit: float = 0.0
+    failed_thrusters: tuple[int, ...] = ()
+    failure_time: float = 0.0
     watch_radius: float = 25.0
     reward_weights: tuple[float, float, float] = (0.6, 0.3, 0.1)
     position_scale: float = 2.0
@@ -89,7 +125,9 @@ class DPEnvConfig:
     def __post_init__(self) -> None:
         s = object.__setattr__
         s(self, "vessel", get_vessel(self.vessel))
-        for name in ("trajectory_amplitude", "trajectory_period", "init_velocity_range", "reward_weights"):
+        s(self, "failed_thrusters", tuple(int(i) for i in np.ravel(self.failed_thrusters)))
+        for name in ("trajectory_amplitude", "trajectory_period", "init_velocity_range", "reward_weights",
+                     "bias_mean", "bias_std"):
             v = tuple(float(a) for a in np.ravel(getattr(self, name)))
             if len(v) != 3:
                 raise ValueError(f"{name} must have 3 entries, got {len(v)}")
@@ -103,12 +141,15 @@ class DPEnvConfig:
         if self.reference not in ("setpoint", "trajectory"):
             raise ValueError(f"reference must be 'setpoint' or 'trajectory', got {self.reference!r}")
         positive = ("dt", "setpoint_interval", "position_rate_hz", "heading_rate_hz", "watch_radius",
-                    "position_scale", "heading_scale")
+                    "position_scale", "heading_scale", "current_time_constant", "bias_time_constant",
+                    "wind_gust_time_constant", "wave_period", "wave_damping")
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
         nonneg = ("setpoint_range", "setpoint_heading_range", "trajectory_jitter", "init_position_range",
-                  "init_heading_range", "position_std", "heading_std", "process_noise", "current_speed")
+                  "init_heading_range", "position_std", "heading_std", "process_noise", "current_speed",
+                  "current_speed_std", "current_direction_std", "wind_speed", "wind_gust_std", "wind_area_frontal",
+                  "wind_area_lateral", "wave_height", "thrust_time_constant", "thrust_rate_limit")
         for name in nonneg:
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
@@ -125,6 +166,19 @@ class DPEnvConfig:
             raise ValueError(f"trajectory_jitter must be < 1, got {self.trajectory_jitter}")
         for name in ("position_rate_hz", "heading_rate_hz"):
             self.measurement_period(name)  # validates
+        if any(v < 0 for v in self.bias_std):
+            raise ValueError(f"bias_std must be >= 0, got {self.bias_std}")
+        if self.actuation not in ("generalized", "allocated", "thrusters"):
+            raise ValueError(f"actuation must be 'generalized', 'allocated' or 'thrusters', got {self.actuation!r}")
+        if self.actuation != "generalized" or self.failed_thrusters:
+            from dp_gym.actuators import thrusters_for
+
+            m = thrusters_for(self.vessel).m
+            bad = [i for i in self.failed_thrusters if not 0 <= i < m]
+            if bad:
+                raise ValueError(f"failed_thrusters {bad} out of range 0..{m - 1}")
+            if self.failed_thrusters and self.actuation == "generalized":
+                raise ValueError("failed_thrusters needs actuation='allocated' or 'thrusters'")
 
     def measurement_period(self, name: str) -> int:
         """Number of control steps between fixes for ``position_rate_hz`` or ``heading_rate_hz``."""

@@ -25,9 +25,12 @@ from typing import Any
 import numba
 import numpy as np
 
+from dp_gym import disturbances
+from dp_gym.actuators import MAX_THRUSTERS, allocate, first_order, thrusters_for
+from dp_gym.disturbances import D_DIM, D_ON, DS_DIM, disturbance_step, wave_step
 from dp_gym.dynamics import N_PARAMS, pack_params, rotate, wrap_angle
 from dp_gym.envs.config import MAX_SETPOINTS, DPEnvConfig
-from dp_gym.noise import SLOT_MEAS, SLOT_PROCESS, SLOTS_PER_STEP, draw_key, normal_pair, normals
+from dp_gym.noise import SLOT_DIST, SLOT_MEAS, SLOT_PROCESS, SLOT_WAVE, SLOTS_PER_STEP, draw_key, normal_pair, normals
 from dp_gym.simulator import rk4_step
 
 OBS_DIM = 14
@@ -68,13 +71,27 @@ S_SPT = 30  # MAX_SETPOINTS: set-point times [s] (+inf unused)
 S_SPV = S_SPT + MAX_SETPOINTS  # 3 * MAX_SETPOINTS: set-points [x, y, psi]
 S_YCS = S_SPV + 3 * MAX_SETPOINTS  # 2: cos, sin of the held measured heading
 S_SPCS = S_YCS + 2  # 2 * MAX_SETPOINTS: cos, sin of each set-point heading
-S_DIM = S_SPCS + 2 * MAX_SETPOINTS
+S_DS = S_SPCS + 2 * MAX_SETPOINTS  # DS_DIM: disturbance state (current, bias, gust, wave filters)
+S_WOFF = S_DS + DS_DIM  # 3: wave-frequency motion added to the measurement [m, m, rad]
+S_THR = S_WOFF + 3  # MAX_THRUSTERS: actual thruster forces [N]
+S_DIM = S_THR + MAX_THRUSTERS
 
-# parameter vector layout: dynamics params, tau_max, cfg
+# parameter vector layout: dynamics params, tau_max, cfg, disturbances, actuators
 P_DYN = 0
 P_TAUMAX = N_PARAMS
 P_CFG = N_PARAMS + 3
-P_DIM = P_CFG + N_CFG
+P_DIST = P_CFG + N_CFG  # D_DIM
+P_ACT = P_DIST + D_DIM
+# actuator block: mode (0 generalized, 1 allocated, 2 thrusters), alpha = 1 - exp(-dt/T) (1: none),
+# rate step (fraction of the limit per step; 0: none), m, failure time, B (3 x MAX_THRUSTERS row-major,
+# first 3 m used), f_max, healthy before / after the failure
+PA_MODE, PA_ALPHA, PA_RATE, PA_M, PA_TFAIL = range(5)
+PA_B = 5
+PA_FMAX = PA_B + 3 * MAX_THRUSTERS
+PA_OK0 = PA_FMAX + MAX_THRUSTERS
+PA_OK1 = PA_OK0 + MAX_THRUSTERS
+PA_DIM = PA_OK1 + MAX_THRUSTERS
+P_DIM = P_ACT + PA_DIM
 
 
 class Batch:
@@ -100,7 +117,7 @@ class Batch:
         self.current = S[:, S_CUR : S_CUR + 2]
         self.sp_t = S[:, S_SPT : S_SPT + MAX_SETPOINTS]
         self.sp_v = S[:, S_SPV:S_YCS].reshape(n, MAX_SETPOINTS, 3)
-        self.sp_cs = S[:, S_SPCS:S_DIM].reshape(n, MAX_SETPOINTS, 2)
+        self.sp_cs = S[:, S_SPCS:S_DS].reshape(n, MAX_SETPOINTS, 2)
 
 
 def param_vector(cfg: DPEnvConfig) -> np.ndarray:
@@ -117,7 +134,28 @@ def param_vector(cfg: DPEnvConfig) -> np.ndarray:
     c[C_W0 : C_W2 + 1] = cfg.reward_weights
     c[C_PSCALE] = cfg.position_scale
     c[C_HSCALE] = cfg.heading_scale
+    v[P_DIST : P_DIST + D_DIM] = disturbances.resolve(cfg).block
+    a = v[P_ACT:]
+    a[PA_MODE] = {"generalized": 0, "allocated": 1, "thrusters": 2}[cfg.actuation]
+    a[PA_ALPHA] = 1.0 if cfg.thrust_time_constant <= 0 else 1.0 - math.exp(-cfg.dt / cfg.thrust_time_constant)
+    a[PA_RATE] = cfg.thrust_rate_limit * cfg.dt
+    if cfg.actuation != "generalized":
+        th = thrusters_for(cfg.vessel)
+        m = th.m
+        a[PA_M] = m
+        a[PA_TFAIL] = cfg.failure_time if cfg.failed_thrusters else np.inf
+        a[PA_B : PA_B + 3 * m] = th.B.ravel()
+        a[PA_FMAX : PA_FMAX + m] = th.f_max
+        a[PA_OK0 : PA_OK0 + m] = 1.0
+        a[PA_OK1 : PA_OK1 + m] = 1.0
+        for i in cfg.failed_thrusters:
+            a[PA_OK1 + i] = 0.0
     return v
+
+
+def action_dim(cfg: DPEnvConfig) -> int:
+    """3 for generalised-force actions, the number of thrusters for ``actuation="thrusters"``."""
+    return thrusters_for(cfg.vessel).m if cfg.actuation == "thrusters" else 3
 
 
 # --- compiled pieces --------------------------------------------------------------------------
@@ -172,13 +210,13 @@ def _measure(row, P, force, c, s):  # noqa: ANN001
         n1 = 0.0
         if row[S_SIG] > 0.0 or row[S_SIG + 1] > 0.0:
             n0, n1 = normal_pair(key, slot)
-        row[S_Y] = row[S_X] + row[S_SIG] * n0
-        row[S_Y + 1] = row[S_X + 1] + row[S_SIG + 1] * n1
+        row[S_Y] = row[S_X] + row[S_WOFF] + row[S_SIG] * n0
+        row[S_Y + 1] = row[S_X + 1] + row[S_WOFF + 1] + row[S_SIG + 1] * n1
     if force or k % hper == 0:
-        e = 0.0
+        e = row[S_WOFF + 2]
         if row[S_SIG + 2] > 0.0:
             n2, _ = normal_pair(key, slot + 2)
-            e = row[S_SIG + 2] * n2
+            e += row[S_SIG + 2] * n2
         row[S_Y + 2] = row[S_X + 2] + e
         yc, ys = rotate(c, s, e)
         row[S_YCS] = yc
@@ -238,43 +276,113 @@ def reset_kernel(rows, S, P, obs, aux):  # noqa: ANN001
 
 
 @numba.njit(cache=True)
+def _actuate(row, P, act, t, fcmd):  # noqa: ANN001
+    """Set the applied thrust ``row[S_TAU]`` from the action ``act``; returns mean(a^2) (clipped a)."""
+    A = P[P_ACT:]
+    mode = np.int64(A[PA_MODE])
+    alpha = A[PA_ALPHA]
+    rate = A[PA_RATE]
+    dynamic = alpha < 1.0 or rate > 0.0
+    na = act.shape[0]
+    a_thr = 0.0
+    if mode == 0:
+        for j in range(3):
+            a = min(1.0, max(-1.0, np.float64(act[j])))
+            a_thr += a * a
+            cmd = a * P[P_TAUMAX + j]
+            if dynamic:
+                row[S_TAU + j] = first_order(row[S_TAU + j], cmd, alpha, rate * P[P_TAUMAX + j])
+            else:
+                row[S_TAU + j] = cmd
+        return a_thr / 3.0
+    m = np.int64(A[PA_M])
+    ok = A[PA_OK1 : PA_OK1 + m] if t >= A[PA_TFAIL] else A[PA_OK0 : PA_OK0 + m]
+    fmax = A[PA_FMAX : PA_FMAX + m]
+    B = A[PA_B : PA_B + 3 * m]
+    if mode == 1:
+        tc = np.empty(3)
+        for j in range(3):
+            a = min(1.0, max(-1.0, np.float64(act[j])))
+            a_thr += a * a
+            tc[j] = a * P[P_TAUMAX + j]
+        allocate(tc, B, fmax, ok, fcmd)
+    else:
+        for j in range(m):
+            a = min(1.0, max(-1.0, np.float64(act[j])))
+            a_thr += a * a
+            fcmd[j] = a * fmax[j] * ok[j]
+    for j in range(m):
+        if dynamic:
+            row[S_THR + j] = first_order(row[S_THR + j], fcmd[j], alpha, rate * fmax[j])
+        else:
+            row[S_THR + j] = fcmd[j]
+    for q in range(3):
+        acc = 0.0
+        for j in range(m):
+            acc += B[q * m + j] * row[S_THR + j]
+        row[S_TAU + q] = acc
+    return a_thr / na
+
+
+@numba.njit(cache=True)
 def step_kernel(actions, active, S, P, obs, aux):  # noqa: ANN001
     """Advance every row with ``active[i]`` by one control step. Returns -1, or the first bad row.
 
     Nothing is written when any active row's action is not finite.
     """
     n = S.shape[0]
+    na = actions.shape[1]
     for i in range(n):
         if active[i]:
-            for j in range(3):
+            for j in range(na):
                 if not math.isfinite(actions[i, j]):
                     return i
     dt = P[P_CFG + C_DT]
     sub = np.int64(P[P_CFG + C_SUB])
     dyn = P[P_DYN:N_PARAMS]
+    blk = P[P_DIST : P_DIST + D_DIM]
+    dist_on = blk[D_ON] > 0.5
+    wave_on = blk[disturbances.D_WAVE_GAIN] > 0.0 or blk[disturbances.D_WAVE_GAIN + 2] > 0.0
     work = np.empty(2)
     force = np.empty(3)
     noise = np.empty(3)
+    dnoise = np.empty(6)
+    dforce = np.empty(3)
+    cur = np.empty(2)
+    fcmd = np.empty(MAX_THRUSTERS)
     for i in range(n):
         if not active[i]:
             continue
         row = S[i]
         ax = aux[i]
-        a_thr = 0.0
-        for j in range(3):
-            a = min(1.0, max(-1.0, np.float64(actions[i, j])))
-            row[S_TAU + j] = a * P[P_TAUMAX + j]
-            a_thr += a * a
-        a_thr /= 3.0
         k = np.int64(row[S_K])
+        a_thr = _actuate(row, P, actions[i], k * dt, fcmd)
         # process noise: body-frame force held over the step
         for j in range(3):
             force[j] = row[S_TAU + j]
+        key = np.uint64(row[S_KEY])
         if row[S_SIG + 3] > 0.0 or row[S_SIG + 4] > 0.0 or row[S_SIG + 5] > 0.0:
-            normals(np.uint64(row[S_KEY]), k, SLOT_PROCESS, noise)
+            normals(key, k, SLOT_PROCESS, noise)
             for j in range(3):
                 force[j] += row[S_SIG + 3 + j] * noise[j]
-        rk4_step(row[S_X : S_X + 6], force, row[S_CUR : S_CUR + 2], dyn, dt, sub, work)
+        if dist_on:
+            normals(key, k, SLOT_DIST, dnoise)
+            c = math.cos(row[S_X + 2])
+            s = math.sin(row[S_X + 2])
+            ds = row[S_DS : S_DS + DS_DIM]
+            disturbance_step(ds, blk, dnoise, c, s, row[S_X + 3], row[S_X + 4], dforce, cur)
+            for j in range(3):
+                force[j] += dforce[j]
+            if wave_on:
+                normals(key, k, SLOT_WAVE, dnoise)
+                w0, w1, w2 = wave_step(ds, blk, dnoise)
+                row[S_WOFF] = w0
+                row[S_WOFF + 1] = w1
+                row[S_WOFF + 2] = w2
+        else:
+            cur[0] = row[S_CUR]
+            cur[1] = row[S_CUR + 1]
+        rk4_step(row[S_X : S_X + 6], force, cur, dyn, dt, sub, work)
         row[S_K] = k + 1
         _measure(row, P, False, work[0], work[1])
         _observe(row, P, a_thr, obs[i], ax)
@@ -303,7 +411,15 @@ def _nonneg(name: str, v: Any) -> float:
     return f
 
 
-def reset_row(b: Batch, i: int, rng: np.random.Generator, cfg: DPEnvConfig, options: Mapping[str, Any] | None) -> None:
+def reset_row(
+    b: Batch,
+    i: int,
+    rng: np.random.Generator,
+    cfg: DPEnvConfig,
+    options: Mapping[str, Any] | None,
+    dist: disturbances.DisturbanceSettings | None = None,
+    wave_factor: np.ndarray | None = None,
+) -> None:
     """Draw a new episode for row ``i`` of ``b`` from ``rng`` and apply ``options``.
 
     The same draws are made whatever the options say (options overwrite drawn values), so a
@@ -400,6 +516,18 @@ def reset_row(b: Batch, i: int, rng: np.random.Generator, cfg: DPEnvConfig, opti
     b.sig[i, 3:] = proc * vessel.tau_max
     b.outage[i] = outage
     b.current[i] = current[0] * np.array([math.cos(current[1]), math.sin(current[1])])
+    b.S[i, S_WOFF : S_WOFF + 3] = 0.0
+    b.S[i, S_THR : S_THR + MAX_THRUSTERS] = 0.0
+    if dist is not None and dist.active:
+        ds = disturbances.initial_state(dist, rng, wave_factor)
+        if "current" in options:
+            ds[disturbances.DS_CUR : disturbances.DS_CUR + 2] = current
+        b.S[i, S_DS : S_DS + DS_DIM] = ds
+        if dist.wave_on:
+            g = dist.block[disturbances.D_WAVE_GAIN : disturbances.D_WAVE_GAIN + 3]
+            b.S[i, S_WOFF : S_WOFF + 3] = g * ds[disturbances.DS_WAVE + 1 :: 2]
+    else:
+        b.S[i, S_DS : S_DS + DS_DIM] = 0.0
 
 
 class Kernel:
@@ -409,6 +537,8 @@ class Kernel:
         self.cfg = cfg
         self.b = Batch(n)
         self.P = param_vector(cfg)
+        self.dist = disturbances.resolve(cfg)
+        self.wave_factor = disturbances.wave_stationary_factor(self.dist.block) if self.dist.wave_on else None
         self.obs = np.zeros((n, OBS_DIM), dtype=np.float32)
         self.aux = np.zeros((n, AUX_DIM))
         self.all_active = np.ones(n, dtype=np.bool_)
@@ -417,7 +547,7 @@ class Kernel:
         """Draw new episodes for ``rows`` (each from its own generator) and observe them."""
         rows = np.asarray(rows, dtype=np.int64)
         for i in rows:
-            reset_row(self.b, int(i), rngs[int(i)], self.cfg, options)
+            reset_row(self.b, int(i), rngs[int(i)], self.cfg, options, self.dist, self.wave_factor)
         reset_kernel(rows, self.b.S, self.P, self.obs, self.aux)
 
     def step(self, actions: np.ndarray, active: np.ndarray | None = None) -> int:

@@ -25,8 +25,8 @@ def observation_space() -> spaces.Box:
     return spaces.Box(-OBS_HIGH, OBS_HIGH, dtype=np.float32)
 
 
-def action_space() -> spaces.Box:
-    return spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
+def action_space(n: int = 3) -> spaces.Box:
+    return spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
 
 
 def build_config(config: DPEnvConfig | Mapping[str, Any] | None, overrides: Mapping[str, Any]) -> DPEnvConfig:
@@ -106,7 +106,8 @@ class DPEnv(gym.Env[np.ndarray, np.ndarray]):
         self.vessel = self.config.vessel
         self.dt = self.config.dt
         self.observation_space = observation_space()
-        self.action_space = action_space()
+        self._na = core.action_dim(self.config)
+        self.action_space = action_space(self._na)
         self._kernel = core.Kernel(self.config, 1)
         self._S = self._kernel.b.S
         self._obs = self._kernel.obs
@@ -131,8 +132,8 @@ class DPEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def step(self, action: np.ndarray):
         a = action if isinstance(action, np.ndarray) else np.asarray(action, dtype=np.float64)
-        if a.shape != (3,):
-            raise ValueError(f"action must have shape (3,), got {a.shape}")
+        if a.shape != (self._na,):
+            raise ValueError(f"action must have shape ({self._na},), got {a.shape}")
         if a.dtype != np.float32 and a.dtype != np.float64:
             a = a.astype(np.float64)
         bad = core.step_kernel(a[None], self._active, self._S, self._P, self._obs, self._aux)

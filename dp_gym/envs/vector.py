@@ -59,7 +59,8 @@ class DPVectorEnv(VectorEnv):
         self.with_info = with_info
         self.render_mode = None
         self.single_observation_space = observation_space()
-        self.single_action_space = action_space()
+        self._na = core.action_dim(self.config)
+        self.single_action_space = action_space(self._na)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._kernel = core.Kernel(self.config, self.num_envs)
@@ -96,8 +97,8 @@ class DPVectorEnv(VectorEnv):
         if not self._has_reset:
             raise gym.error.ResetNeeded("call reset() before step()")
         a = np.asarray(actions)
-        if a.shape != (self.num_envs, 3):
-            raise ValueError(f"actions must have shape ({self.num_envs}, 3), got {a.shape}")
+        if a.shape != (self.num_envs, self._na):
+            raise ValueError(f"actions must have shape ({self.num_envs}, {self._na}), got {a.shape}")
         if a.dtype != np.float32 and a.dtype != np.float64:
             a = a.astype(np.float64)
         kern = self._kernel

@@ -1,0 +1,259 @@
+"""Environmental disturbances: ocean current, slowly varying bias, wind, wave-frequency motion.
+
+All processes are seeded from the env's noise stream (:mod:`dp_gym.noise`, slots ``SLOT_DIST``)
+and are off by default (the paper-faithful ids). Each is discretised *exactly* over the control
+step ``dt`` (first-order processes as AR(1); the 2nd-order wave filter by its matrix exponential
+and Van Loan's covariance), so statistics do not depend on ``dt``.
+
+Processes (SI; earth frame = North-East):
+
+* **Current** (speed ``V_c`` [m/s], direction ``beta_c`` [rad], the direction it flows *to*):
+  each a first-order Gauss-Markov process ``x_dot = -(x - x_mean)/T_c + w`` with stationary std
+  ``current_speed_std`` / ``current_direction_std`` and time constant ``current_time_constant``;
+  enters the damping through the relative velocity ``nu_r = nu - J^T [V_c cos beta_c, V_c sin beta_c, 0]``.
+  The speed is kept >= 0 by reflection.
+* **Bias** ``b`` (earth frame [N, N, N m]): ``b_dot = -(b - b_mean)/T_b + w`` (Fossen & Strand's
+  first-order Markov bias model); mean ``bias_mean`` and stationary std ``bias_std`` as fractions of
+  ``tau_max``; body force ``J(psi)^T b``.
+* **Wind** (speed ``V_w`` = mean + first-order gust with std ``wind_gust_std`` and time constant
+  ``wind_gust_time_constant``; direction ``wind_direction``, the direction the air moves *to*):
+  relative air velocity in the body frame ``(u_rw, v_rw) = J^T(psi) V_w [cos beta_w, sin beta_w] - (u, v)``,
+  angle ``gamma = atan2(v_rw, u_rw)``, dynamic pressure ``q = 0.5 rho_a (u_rw^2 + v_rw^2)`` and the
+  coefficient model ``X = q A_F c_x cos(gamma)``, ``Y = q A_L c_y sin(gamma)``,
+  ``N = q A_L L c_n sin(2 gamma)`` (the leading harmonics of Isherwood-type coefficient curves; a
+  beam wind pushes the hull sideways, a head/stern wind along it, quartering winds turn it).
+  Defaults ``c = (0.7, 0.85, 0.08)``, ``A_F = 0.03 L^2``, ``A_L = 0.12 L^2``, ``rho_a = 1.226``.
+* **Wave-frequency motion** added to the *measured* position and heading (not to the true state):
+  per DOF the shaping filter ``h(s) = K_w s / (s^2 + 2 lambda w_0 s + w_0^2)`` driven by unit white
+  noise, ``w_0 = 2 pi / T_p``, ``lambda = wave_damping`` (0.1), with ``K_w`` chosen so that the
+  stationary std is ``sigma = 0.12 H_s`` [m] in x, y and ``0.15 deg H_s / m`` in heading (a stated
+  response model for a DP vessel in head/bow seas; ``H_s`` significant wave height [m], ``T_p``
+  peak period [s]). The spectrum of the filter output peaks at ``w_0``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from scipy.linalg import expm
+
+RHO_AIR = 1.226  # [kg/m^3]
+WIND_COEFFICIENTS = (0.7, 0.85, 0.08)
+WAVE_POSITION_STD_PER_HS = 0.12  # [m per m of Hs]
+WAVE_HEADING_STD_PER_HS = math.radians(0.15)  # [rad per m of Hs]
+
+# layout of the disturbance parameter block (inside the env parameter vector)
+D_ON = 0  # 1.0 when any disturbance is active
+D_CUR_MEAN = 1  # 2: mean speed, direction
+D_CUR_A = 3  # 2: AR(1) factors exp(-dt/T) for speed, direction
+D_CUR_S = 5  # 2: AR(1) innovation std for speed, direction
+D_BIAS_MEAN = 7  # 3: earth-frame mean [N, N, N m]
+D_BIAS_A = 10  # AR(1) factor
+D_BIAS_S = 11  # 3: innovation std
+D_WIND = 14  # mean speed, direction, AR factor, innovation std, q-coefficients (3)
+D_WAVE_PHI = 21  # 4: 2x2 transition matrix (row-major) of the unit-gain filter
+D_WAVE_L = 25  # 3: lower Cholesky factor of the discrete noise covariance (l11, l21, l22)
+D_WAVE_GAIN = 28  # 3: K_w per DOF
+D_DIM = 31
+
+# per-env disturbance state (inside the env state row)
+DS_CUR = 0  # 2: current speed, direction
+DS_BIAS = 2  # 3: bias (earth frame)
+DS_GUST = 5  # gust speed [m/s]
+DS_WAVE = 6  # 6: wave filter states (x1, x2) for x, y, psi
+DS_DIM = 12
+
+
+@dataclass(frozen=True)
+class DisturbanceSettings:
+    """The disturbance fields of :class:`dp_gym.envs.config.DPEnvConfig`, resolved for one vessel."""
+
+    active: bool
+    block: np.ndarray  # (D_DIM,)
+    current0: tuple[float, float]
+    bias0: np.ndarray  # (3,)
+    gust_std: float
+    bias_std: np.ndarray  # stationary std (3,)
+    current_std: tuple[float, float]
+    wave_on: bool
+
+
+def _ar1(T: float, std: float, dt: float) -> tuple[float, float]:
+    """AR(1) factor and innovation std of a first-order process with stationary std ``std``."""
+    if T <= 0 or std <= 0:
+        return (0.0, 0.0) if T <= 0 else (math.exp(-dt / T), 0.0)
+    a = math.exp(-dt / T)
+    return a, std * math.sqrt(1.0 - a * a)
+
+
+def wave_filter_discrete(w0: float, lam: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact discretisation of x1' = x2, x2' = -w0^2 x1 - 2 lam w0 x2 + w (unit white noise).
+
+    Returns the 2x2 transition matrix and the lower Cholesky factor of the discrete noise covariance
+    (Van Loan's method). The output ``K_w x2`` has stationary variance ``K_w^2 / (4 lam w0)``.
+    """
+    A = np.array([[0.0, 1.0], [-(w0**2), -2.0 * lam * w0]])
+    Bq = np.array([[0.0, 0.0], [0.0, 1.0]])
+    M = np.zeros((4, 4))
+    M[:2, :2] = -A
+    M[:2, 2:] = Bq
+    M[2:, 2:] = A.T
+    E = expm(M * dt)
+    Phi = E[2:, 2:].T
+    Qd = Phi @ E[:2, 2:]
+    Qd = 0.5 * (Qd + Qd.T)
+    L = np.linalg.cholesky(Qd + 1e-300 * np.eye(2))
+    return Phi, L
+
+
+def resolve(cfg) -> DisturbanceSettings:  # noqa: ANN001 - DPEnvConfig (import cycle)
+    """Pack the disturbance block for the kernel from a config."""
+    v = cfg.vessel
+    dt = cfg.dt
+    blk = np.zeros(D_DIM)
+    blk[D_CUR_MEAN] = cfg.current_speed
+    blk[D_CUR_MEAN + 1] = cfg.current_direction
+    a, s = _ar1(cfg.current_time_constant, cfg.current_speed_std, dt)
+    blk[D_CUR_A], blk[D_CUR_S] = a, s
+    a, s = _ar1(cfg.current_time_constant, cfg.current_direction_std, dt)
+    blk[D_CUR_A + 1], blk[D_CUR_S + 1] = a, s
+    bias_mean = np.asarray(cfg.bias_mean) * v.tau_max
+    bias_std = np.asarray(cfg.bias_std) * v.tau_max
+    blk[D_BIAS_MEAN : D_BIAS_MEAN + 3] = bias_mean
+    a_b = math.exp(-dt / cfg.bias_time_constant)
+    blk[D_BIAS_A] = a_b
+    blk[D_BIAS_S : D_BIAS_S + 3] = bias_std * math.sqrt(1.0 - a_b * a_b)
+    ga, gs = _ar1(cfg.wind_gust_time_constant, cfg.wind_gust_std, dt)
+    A_F = 0.03 * v.L**2 if cfg.wind_area_frontal <= 0 else cfg.wind_area_frontal
+    A_L = 0.12 * v.L**2 if cfg.wind_area_lateral <= 0 else cfg.wind_area_lateral
+    cx, cy, cn = WIND_COEFFICIENTS
+    blk[D_WIND : D_WIND + 7] = [cfg.wind_speed, cfg.wind_direction, ga, gs, 0.5 * RHO_AIR * A_F * cx,
+                                0.5 * RHO_AIR * A_L * cy, 0.5 * RHO_AIR * A_L * v.L * cn]
+    wave_on = cfg.wave_height > 0
+    if wave_on:
+        w0 = 2.0 * math.pi / cfg.wave_period
+        Phi, L = wave_filter_discrete(w0, cfg.wave_damping, dt)
+        blk[D_WAVE_PHI : D_WAVE_PHI + 4] = Phi.ravel()
+        blk[D_WAVE_L : D_WAVE_L + 3] = [L[0, 0], L[1, 0], L[1, 1]]
+        sig = np.array([WAVE_POSITION_STD_PER_HS, WAVE_POSITION_STD_PER_HS, WAVE_HEADING_STD_PER_HS]) * cfg.wave_height
+        blk[D_WAVE_GAIN : D_WAVE_GAIN + 3] = sig * math.sqrt(4.0 * cfg.wave_damping * w0)
+    active = bool(
+        cfg.current_speed_std > 0 or cfg.current_direction_std > 0 or np.any(bias_mean != 0) or np.any(bias_std > 0)
+        or cfg.wind_speed > 0 or cfg.wind_gust_std > 0 or wave_on
+    )
+    blk[D_ON] = 1.0 if active else 0.0
+    return DisturbanceSettings(
+        active=active, block=blk, current0=(cfg.current_speed, cfg.current_direction), bias0=bias_mean,
+        gust_std=cfg.wind_gust_std, bias_std=bias_std, current_std=(cfg.current_speed_std, cfg.current_direction_std),
+        wave_on=wave_on,
+    )
+
+
+def initial_state(ds: DisturbanceSettings, rng: np.random.Generator, wave_stationary: np.ndarray) -> np.ndarray:
+    """Initial disturbance state drawn from the stationary distributions (from ``rng``)."""
+    z = rng.standard_normal(DS_DIM)
+    st = np.zeros(DS_DIM)
+    st[DS_CUR] = abs(ds.current0[0] + ds.current_std[0] * z[0])
+    st[DS_CUR + 1] = ds.current0[1] + ds.current_std[1] * z[1]
+    st[DS_BIAS : DS_BIAS + 3] = ds.bias0 + ds.bias_std * z[2:5]
+    st[DS_GUST] = ds.gust_std * z[5]
+    if ds.wave_on:
+        st[DS_WAVE:] = (wave_stationary @ z[6:12].reshape(3, 2).T).T.ravel()
+    return st
+
+
+def wave_stationary_factor(blk: np.ndarray) -> np.ndarray:
+    """Cholesky factor of the wave filter's stationary state covariance (unit-gain filter)."""
+    Phi = blk[D_WAVE_PHI : D_WAVE_PHI + 4].reshape(2, 2)
+    l11, l21, l22 = blk[D_WAVE_L : D_WAVE_L + 3]
+    L = np.array([[l11, 0.0], [l21, l22]])
+    if not np.any(Phi):
+        return np.zeros((2, 2))
+    from scipy.linalg import solve_discrete_lyapunov
+
+    P = solve_discrete_lyapunov(Phi, L @ L.T)
+    return np.linalg.cholesky(0.5 * (P + P.T))
+
+
+@numba.njit(cache=True)
+def disturbance_step(ds, blk, n, c, s, u, v, out_force, out_current):  # noqa: ANN001
+    """Body-frame disturbance force and earth-frame current for the coming step; advance the state.
+
+    ``ds`` (DS_DIM,) per-env state, ``blk`` (D_DIM,) parameters, ``n`` (>= 9,) standard normals,
+    ``c, s`` cos/sin of the heading, ``u, v`` body velocities [m/s]. Writes ``out_force`` (3,)
+    [N, N, N m] and ``out_current`` (2,) [m/s].
+    """
+    # current (values over this step), then advance the AR(1) processes
+    vc = ds[DS_CUR]
+    bc = ds[DS_CUR + 1]
+    out_current[0] = vc * math.cos(bc)
+    out_current[1] = vc * math.sin(bc)
+    ds[DS_CUR] = abs(blk[D_CUR_MEAN] + blk[D_CUR_A] * (vc - blk[D_CUR_MEAN]) + blk[D_CUR_S] * n[0])
+    ds[DS_CUR + 1] = blk[D_CUR_MEAN + 1] + blk[D_CUR_A + 1] * (bc - blk[D_CUR_MEAN + 1]) + blk[D_CUR_S + 1] * n[1]
+    # bias: body force J^T b
+    bx = ds[DS_BIAS]
+    by = ds[DS_BIAS + 1]
+    bn = ds[DS_BIAS + 2]
+    fx = c * bx + s * by
+    fy = -s * bx + c * by
+    fn = bn
+    for j in range(3):
+        mean = blk[D_BIAS_MEAN + j]
+        ds[DS_BIAS + j] = mean + blk[D_BIAS_A] * (ds[DS_BIAS + j] - mean) + blk[D_BIAS_S + j] * n[2 + j]
+    # wind
+    Vw = blk[D_WIND] + ds[DS_GUST]
+    if Vw != 0.0:
+        bw = blk[D_WIND + 1]
+        wx = Vw * math.cos(bw)
+        wy = Vw * math.sin(bw)
+        urw = c * wx + s * wy - u
+        vrw = -s * wx + c * wy - v
+        v2 = urw * urw + vrw * vrw
+        if v2 > 0.0:
+            vr = math.sqrt(v2)
+            cg = urw / vr
+            sg = vrw / vr
+            fx += v2 * blk[D_WIND + 4] * cg
+            fy += v2 * blk[D_WIND + 5] * sg
+            fn += v2 * blk[D_WIND + 6] * 2.0 * sg * cg
+    ds[DS_GUST] = blk[D_WIND + 2] * ds[DS_GUST] + blk[D_WIND + 3] * n[5]
+    out_force[0] = fx
+    out_force[1] = fy
+    out_force[2] = fn
+
+
+@numba.njit(cache=True)
+def wave_step(ds, blk, n):  # noqa: ANN001
+    """Advance the three wave filters with standard normals ``n`` (6,); return the WF offsets (3)."""
+    p00 = blk[D_WAVE_PHI]
+    p01 = blk[D_WAVE_PHI + 1]
+    p10 = blk[D_WAVE_PHI + 2]
+    p11 = blk[D_WAVE_PHI + 3]
+    l11 = blk[D_WAVE_L]
+    l21 = blk[D_WAVE_L + 1]
+    l22 = blk[D_WAVE_L + 2]
+    for d in range(3):
+        x1 = ds[DS_WAVE + 2 * d]
+        x2 = ds[DS_WAVE + 2 * d + 1]
+        e1 = n[2 * d]
+        e2 = n[2 * d + 1]
+        ds[DS_WAVE + 2 * d] = p00 * x1 + p01 * x2 + l11 * e1
+        ds[DS_WAVE + 2 * d + 1] = p10 * x1 + p11 * x2 + l21 * e1 + l22 * e2
+    return (blk[D_WAVE_GAIN] * ds[DS_WAVE + 1], blk[D_WAVE_GAIN + 1] * ds[DS_WAVE + 3],
+            blk[D_WAVE_GAIN + 2] * ds[DS_WAVE + 5])
+
+
+__all__ = [
+    "D_DIM",
+    "DS_DIM",
+    "DisturbanceSettings",
+    "disturbance_step",
+    "initial_state",
+    "resolve",
+    "wave_filter_discrete",
+    "wave_stationary_factor",
+    "wave_step",
+]
