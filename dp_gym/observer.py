@@ -40,6 +40,13 @@ Integration: over one sample ``dt`` the measurement ``y`` and the force ``tau`` 
 is linear time-invariant, ``x_hat_dot = F(y) x_hat + g(y, tau)``; it is integrated with classical RK4
 (a 4th-order Taylor step of the exact solution; with the paper's gains ``|F h| < 0.05`` at 0.1 s, so
 the local error is below 1e-8 relative). Everything is batched over a leading axis of N envs.
+
+Sample timing used by :class:`baselines.reference.ReferencePolicy`, :class:`dp_gym.wrappers.ObserverWrapper`
+and the reproduction: when ``y_{k+1}`` arrives the estimate is propagated from ``t_k`` to ``t_{k+1}`` with the
+applied ``tau_k`` held and ``y`` held at the sample midpoint ``(y_k + y_{k+1}) / 2``
+(:func:`midpoint_measurement`). Holding ``y_k`` instead delays the measurement by ``dt/2`` on average (a
+steady estimate lag of ``|eta_dot| dt / 2``, 2 cm at 0.4 m/s); the midpoint hold is second-order accurate and
+still causal (``tau_{k+1}`` is computed after ``y_{k+1}`` arrives).
 """
 
 from __future__ import annotations
@@ -65,6 +72,15 @@ def unwrap_to(angle: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """The branch of ``angle`` closest to ``reference`` [rad]: ``reference + wrap(angle - reference)``."""
     reference = np.asarray(reference, dtype=np.float64)
     return reference + wrap(np.asarray(angle, dtype=np.float64) - reference)
+
+
+def midpoint_measurement(y_prev: np.ndarray, y_next: np.ndarray) -> np.ndarray:
+    """``(y_prev + y_next) / 2`` [m, m, rad] with the heading averaged on the short arc (batched)."""
+    y_prev = np.asarray(y_prev, dtype=np.float64)
+    y_next = np.asarray(y_next, dtype=np.float64)
+    out = 0.5 * (y_prev + y_next)
+    out[..., 2] = y_prev[..., 2] + 0.5 * wrap(y_next[..., 2] - y_prev[..., 2])
+    return out
 
 
 def _diag3(name: str, value: object) -> np.ndarray:
@@ -386,7 +402,8 @@ class NonlinearObserver:
         self.x_hat[m, 3:] = nu0[m]
 
     def step(self, y: np.ndarray, tau: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """Advance by ``dt`` [s] with measurement ``y`` [m, m, rad] and applied ``tau`` [N, N, N m] held.
+        """Advance by ``dt`` [s] with measurement ``y`` [m, m, rad] and applied ``tau`` [N, N, N m] held
+        (pass :func:`midpoint_measurement` of consecutive samples for the second-order accurate timing).
 
         Returns the new ``(eta_hat, nu_hat)``, each (N, 3) SI.
         """
@@ -403,6 +420,7 @@ __all__ = [
     "ObserverConfig",
     "ObserverGains",
     "lyapunov_P2",
+    "midpoint_measurement",
     "observer_derivative",
     "observer_gains",
     "observer_step",

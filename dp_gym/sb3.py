@@ -153,7 +153,7 @@ class DPSB3VecEnv(VecEnv):
     def close(self) -> None:
         self.venv.close()
 
-    def seed(self, seed: int | None = None) -> Sequence[None | int]:
+    def seed(self, seed: int | None = None) -> Sequence[int | None]:
         # SB3 semantics: sub-env i gets seed + i at the next reset (same as the native reset(seed=s))
         return super().seed(seed)
 
@@ -176,7 +176,9 @@ class DPSB3VecEnv(VecEnv):
             raise NotImplementedError("DPSB3VecEnv sub-envs share one native env: set_attr only for all indices")
         setattr(self.venv, attr_name, value)
 
-    def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any) -> list[Any]:
+    def env_method(
+        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any
+    ) -> list[Any]:
         idx = self._indices(indices)
         result = getattr(self.venv, method_name)(*method_args, **method_kwargs)
         return [result for _ in idx]

@@ -23,7 +23,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from dp_gym.observer import ObserverConfig, observer_gains, observer_step_si, unwrap_to
+from dp_gym.observer import ObserverConfig, midpoint_measurement, observer_gains, observer_step_si, unwrap_to
 from dp_gym.vessel import Vessel
 
 ESTIMATE_DIM = 7
@@ -99,10 +99,11 @@ class ObserverWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         else:
             a = np.clip(np.asarray(action, dtype=np.float64).reshape(3), -1.0, 1.0)
             tau = a * self.env_vessel.tau_max
-        y = self._y.copy()
-        y[2] = unwrap_to(y[2], self.x_hat[0, 2])
-        self.x_hat = observer_step_si(self.x_hat, y[None], tau[None], self.dt, self.vessel, self.gains)  # (10)-(11)
-        self._y = _measurement(obs)
+        y_next = _measurement(obs)
+        y_mid = midpoint_measurement(self._y, y_next)
+        y_mid[2] = unwrap_to(y_mid[2], self.x_hat[0, 2])
+        self.x_hat = observer_step_si(self.x_hat, y_mid[None], tau[None], self.dt, self.vessel, self.gains)  # (10)-(11)
+        self._y = y_next
         return self._augment(obs), reward, terminated, truncated, info
 
 

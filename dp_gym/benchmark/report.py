@@ -158,8 +158,17 @@ def _fmt(v: Any, digits: int = 3) -> str:
     return f"{v:.{digits}g}"
 
 
+def _fmt1(v: Any) -> str:
+    v = float(v)
+    if math.isnan(v):
+        return "nan"
+    if math.isinf(v):
+        return "inf" if v > 0 else "-inf"
+    return f"{v + 0.0:.1f}".replace("-0.0", "0.0")
+
+
 def _fmt_score(c: Mapping[str, Any]) -> str:
-    s = f"{_fmt(c['score'], 3)} [{_fmt(c['score_lo'], 3)}, {_fmt(c['score_hi'], 3)}]"
+    s = f"{_fmt1(c['score'])} [{_fmt1(c['score_lo'])}, {_fmt1(c['score_hi'])}]"
     if c.get("failed"):
         s += f" ({c['failed']}/{c['n']} failed)"
     return s
@@ -205,7 +214,7 @@ def markdown_tables(
             c = by.get((scn, p))
             if c is None:
                 continue
-            vals = [_fmt(c[k] * f) if k in c else "-" for k, _, f in cols]
+            vals = [(_fmt1(c[k]) if k == "score" else _fmt(c[k] * f)) if k in c else "-" for k, _, f in cols]
             lines.append(f"| {p} | " + " | ".join(vals) + f" | {c['failed']}/{c['n']} |")
         lines.append("")
     return "\n".join(lines)
@@ -250,10 +259,17 @@ def write_summary(
 
 
 def build_report(
-    rows: Sequence[Mapping[str, Any]], run_dir: str | Path | None = None, n_boot: int = 2000, seed: int = 0
+    rows: Sequence[Mapping[str, Any]],
+    run_dir: str | Path | None = None,
+    n_boot: int = 2000,
+    seed: int = 0,
+    zero_label: str | None = None,
+    reference_label: str | None = None,
 ) -> tuple[str, list[dict[str, Any]], list[dict[str, Any]]]:
-    """Score, summarise and (with ``run_dir``) write every table. Returns ``(markdown, cells, overall)``."""
-    scored, anchors = add_scores(rows)
+    """Score, summarise and (with ``run_dir``) write every table. Returns ``(markdown, cells, overall)``.
+
+    The anchor policies are found by :func:`find_anchor_labels` unless their labels are given."""
+    scored, anchors = add_scores(rows, zero_label, reference_label)
     cells, overall = summarize_rows(scored, n_boot=n_boot, seed=seed)
     md = markdown_tables(cells, overall, anchors)
     if run_dir is not None:

@@ -58,7 +58,7 @@ TRAJECTORY_DIR = "trajectories"
 POLICY_ALIASES: dict[str, str] = {
     "zero": "baselines.zero:ZeroThrustPolicy",
     "pid": "baselines.pid:PIDPolicy",
-    "kf_lqr": "baselines.kf_lqr:KFLQRPolicy",
+    "kf_lqr": "baselines.kf_lqr:KalmanLQRPolicy",
     "reference": "baselines.reference:ReferencePolicy",
 }
 """Short names of the classical policies (``alias -> "module:Class"``)."""
@@ -579,6 +579,13 @@ def run_suite(
     run_dir.mkdir(parents=True, exist_ok=True)
     path = run_dir / EPISODES_FILE
     rows = read_rows(path)
+    if path.exists() and path.stat().st_size > 0:
+        with path.open("rb") as f:
+            f.seek(-1, os.SEEK_END)
+            torn = f.read(1) != b"\n"
+        if torn:  # an interrupted write left a partial line: end it so that new rows start on their own line
+            with path.open("a") as f:
+                f.write("\n")
     done = {(r["scenario"], r["policy"], int(r["seed"])) for r in rows}
     units = plan_units(scns, pols, n_seeds, done, batch_size, plot_seeds)
     total = sum(len(u.seeds) for u in units)
@@ -593,20 +600,21 @@ def run_suite(
                 rows += new
                 bar.update(len(new))
         else:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
+            pool = ProcessPoolExecutor(max_workers=min(workers, len(units)))
+            try:
                 pending: set[Future] = {pool.submit(_run_unit, u, str(run_dir), cost_weights) for u in units}
-                try:
-                    while pending:
-                        finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                        for fut in finished:
-                            new = fut.result()
-                            _append_rows(path, new)
-                            rows += new
-                            bar.update(len(new))
-                except BaseException:
-                    for fut in pending:
-                        fut.cancel()
-                    raise
+                while pending:
+                    finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                    for fut in finished:
+                        new = fut.result()
+                        _append_rows(path, new)
+                        rows += new
+                        bar.update(len(new))
+            except BaseException:
+                # interrupted: finished batches are on disk; drop the queued ones and do not wait for running ones
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
+            pool.shutdown(wait=True)
     finally:
         bar.close()
     return _select(rows, scns, pols, n_seeds)

@@ -333,12 +333,14 @@ register_scenario(Scenario(
     env_id=SUPPLY_SK,
     duration=240.0,
     tags=("station-keeping", "degraded-reference", "supply"),
-    env_kwargs={"outage_start": 60.0, "outage_end": 120.0},
+    env_kwargs={"outage_start": 60.0, "outage_end": 90.0},
     reset_options={"setpoint": (0.0, 0.0, 0.0)},
     metric_kwargs={"watch_radius": 3.0},
     description=(
-        "Station keeping with a 60 s DGPS outage (t = 60-120 s) during which the last fix is held; drift_off "
-        "is measured over the outage."
+        "Station keeping with a 30 s DGPS outage (t = 60-90 s) during which the last fix is held; drift_off "
+        "is measured over the outage. (In calm water a 60 s outage makes every classical controller drift "
+        "10-20 m chasing the frozen fix, worse than zero thrust; an outage-in-current scenario belongs with "
+        "the disturbance scenarios.)"
     ),
 ))
 

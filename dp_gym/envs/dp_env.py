@@ -91,6 +91,12 @@ class DPEnv(gym.Env[np.ndarray, np.ndarray]):
     position_std, heading_std, process_noise, outage, current`` (see
     :func:`dp_gym.envs.core.reset_row`); all randomness comes from ``self.np_random``.
 
+    **Disturbances and actuators** (off in the paper-faithful ids; see :mod:`dp_gym.disturbances`,
+    :mod:`dp_gym.actuators`): Gauss-Markov current, slowly varying bias force, wind with gusts,
+    wave-frequency motion added to the measurement, first-order thrust dynamics with rate limits,
+    thrust allocation over the supply vessel's thrusters (``actuation="allocated"``), thruster-level
+    actions (``actuation="thrusters"``, action shape (6,)) and thruster failures.
+
     **Versions**: v0 — initial release.
     """
 

@@ -37,6 +37,39 @@ ENV_SPECS: dict[str, tuple[int, dict[str, Any]]] = {
     ),
 }
 
+# Disturbed supply-vessel ids (the disturbance issue): first-order thrust dynamics (T = 1 s) in all.
+_CURRENT = {"current_speed": 0.5, "current_direction": math.radians(45.0), "current_speed_std": 0.05,
+            "current_direction_std": math.radians(5.0), "current_time_constant": 600.0}
+_WIND = {"wind_speed": 12.0, "wind_direction": math.radians(60.0), "wind_gust_std": 1.5,
+         "wind_gust_time_constant": 30.0}
+_ACT = {"thrust_time_constant": 1.0}
+DISTURBED_SPECS: dict[str, tuple[int, dict[str, Any]]] = {
+    # constant (slowly varying) 0.5 m/s current towards NE
+    "dp_gym/SupplyCurrent-v0": (3000, {"vessel": "supply", **_CURRENT, **_ACT}),
+    # current plus a 12 m/s wind with gusts
+    "dp_gym/SupplyCurrentWind-v0": (3000, {"vessel": "supply", **_CURRENT, **_WIND, **_ACT}),
+    # moderate sea (Hs 2.5 m, Tp 8 s): current, wind, slowly varying drift bias, wave-frequency motion
+    "dp_gym/SupplyModerateSea-v0": (
+        3000,
+        {"vessel": "supply", **_CURRENT, **_WIND, **_ACT, "wave_height": 2.5, "wave_period": 8.0,
+         "bias_mean": (0.05, 0.05, 0.0), "bias_std": (0.03, 0.03, 0.01), "bias_time_constant": 300.0},
+    ),
+    # rough sea (Hs 5 m, Tp 11 s), 18 m/s wind, stronger drift
+    "dp_gym/SupplyRoughSea-v0": (
+        3000,
+        {"vessel": "supply", **_CURRENT, **_WIND, **_ACT, "wind_speed": 18.0, "wind_gust_std": 3.0,
+         "wave_height": 5.0, "wave_period": 11.0, "bias_mean": (0.08, 0.08, 0.0), "bias_std": (0.05, 0.05, 0.02),
+         "bias_time_constant": 300.0},
+    ),
+    # thruster-level allocation; the forward tunnel thruster and the port main propeller fail at t = 60 s
+    "dp_gym/SupplyThrusterFailure-v0": (
+        3000,
+        {"vessel": "supply", **_CURRENT, **_ACT, "actuation": "allocated", "failed_thrusters": (0, 4),
+         "failure_time": 60.0},
+    ),
+}
+ENV_SPECS.update(DISTURBED_SPECS)
+
 
 def register_envs() -> None:
     """Register every id in :data:`ENV_SPECS` (idempotent)."""
@@ -52,4 +85,4 @@ def register_envs() -> None:
         )
 
 
-__all__ = ["ENV_SPECS", "register_envs"]
+__all__ = ["DISTURBED_SPECS", "ENV_SPECS", "register_envs"]
