@@ -27,6 +27,7 @@ changes nothing there.
 
 from __future__ import annotations
 
+import functools
 import warnings
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -86,7 +87,7 @@ class ControllerGains:
 def S_matrix(r: np.ndarray | float) -> np.ndarray:
     """Skew matrix S(rho), rho = [0, 0, r] (38) -> (..., 3, 3)."""
     r = np.asarray(r, dtype=np.float64)
-    S = np.zeros(r.shape + (3, 3))
+    S = np.zeros((*r.shape, 3, 3))
     S[..., 0, 1] = -r
     S[..., 1, 0] = r
     return S
@@ -95,7 +96,7 @@ def S_matrix(r: np.ndarray | float) -> np.ndarray:
 def T_matrix(nu_hat: np.ndarray) -> np.ndarray:
     """T(nu_hat) of (41), with S(rho_tilde) nu_hat = T(nu_hat) nu_tilde -> (..., 3, 3)."""
     nu_hat = np.asarray(nu_hat, dtype=np.float64)
-    T = np.zeros(nu_hat.shape[:-1] + (3, 3))
+    T = np.zeros((*nu_hat.shape[:-1], 3, 3))
     T[..., 0, 2] = -nu_hat[..., 1]
     T[..., 1, 2] = nu_hat[..., 0]
     return T
@@ -118,13 +119,12 @@ def Omega2_matrix(J: np.ndarray, nu_hat: np.ndarray) -> np.ndarray:
 
 def D2_matrix(Omega1: np.ndarray, Omega2: np.ndarray, d: np.ndarray) -> np.ndarray:
     """D2 of (50) from the rows w1..w3 of Omega1 and w4, w5 of Omega2 (49) -> (..., 3, 3)."""
-    w_sq = np.sum(Omega1**2, axis=-1)  # w_i^T w_i, i = 1..3
-    v_sq = np.sum(Omega2**2, axis=-1)  # w_4, w_5 and the zero third row
+    w_sq = (Omega1 * Omega1).sum(axis=-1) + (Omega2 * Omega2).sum(axis=-1)  # w_i.w_i (+ w_{i+3}.w_{i+3}, i<3)
     d = np.asarray(d, dtype=np.float64)
-    diag = np.stack([d[3] * (w_sq[..., 0] + v_sq[..., 0]), d[4] * (w_sq[..., 1] + v_sq[..., 1]), d[5] * w_sq[..., 2]], -1)
-    D2 = np.zeros(diag.shape[:-1] + (3, 3))
-    idx = np.arange(3)
-    D2[..., idx, idx] = diag
+    D2 = np.zeros((*w_sq.shape[:-1], 3, 3))
+    D2[..., 0, 0] = d[3] * w_sq[..., 0]
+    D2[..., 1, 1] = d[4] * w_sq[..., 1]
+    D2[..., 2, 2] = d[5] * w_sq[..., 2]  # the third row of Omega2 is zero
     return D2
 
 
@@ -146,7 +146,16 @@ class BacksteppingTerms(NamedTuple):
 
 
 def _mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
-    return np.einsum("...ij,...j->...i", A, x)
+    return np.matmul(A, np.asarray(x)[..., None])[..., 0]
+
+
+@functools.lru_cache(maxsize=256)
+def _law_constants(obs: ObserverGains, ctrl: ControllerGains) -> tuple[np.ndarray, ...]:
+    """Constant matrices of the law for one (observer, controller) pair (cached by identity)."""
+    D1 = D1_matrix(obs.k_row_sq, ctrl.d)  # (33)
+    CD1 = ctrl.C1 + D1
+    Binv = np.linalg.inv(obs.B)
+    return D1, CD1, CD1.T, (CD1 @ CD1).T, obs.A1.T, obs.A2.T, ctrl.C2.T, Binv.T
 
 
 def control_law(
@@ -174,30 +183,24 @@ def control_law(
     eta_hat = np.asarray(eta_hat, dtype=np.float64)
     nu_hat = np.asarray(nu_hat, dtype=np.float64)
     psi_y = np.asarray(psi_y, dtype=np.float64)
+    D1, CD1, CD1T, CD1sqT, A1T, A2T, C2T, BinvT = _law_constants(obs, ctrl)
     J = rotation(psi_y)
-    JT = np.swapaxes(J, -1, -2)
     K1 = obs.K1(psi_y)
     K2 = obs.K2(psi_y)
-    D1 = D1_matrix(obs.k_row_sq, ctrl.d)  # (33)
-    CD1 = ctrl.C1 + D1
-    z1 = eta_hat - np.asarray(eta_d, dtype=np.float64)  # (28)
+    z1 = eta_hat - eta_d  # (28)
     z1[..., 2] = wrap(z1[..., 2])
-    alpha1 = -z1 @ CD1.T + eta_d_dot  # (32)
+    alpha1 = eta_d_dot - z1 @ CD1T  # (32)
     z2 = _mv(J, nu_hat) - alpha1  # (30)
-    phi = (
-        -z1 @ (CD1 @ CD1).T
-        + z2 @ CD1.T
-        - eta_d_ddot
-        + _mv(J, eta_hat @ obs.A1.T)
-        + _mv(J, nu_hat @ obs.A2.T + _mv(S_matrix(nu_hat[..., 2]), nu_hat))
-    )  # (44)
-    Omega1 = Omega1_matrix(ctrl.C1, D1, K1, J, K2)  # (47)
+    S_nu = np.zeros_like(nu_hat)  # S(r_hat) nu_hat (38)
+    S_nu[..., 0] = -nu_hat[..., 2] * nu_hat[..., 1]
+    S_nu[..., 1] = nu_hat[..., 2] * nu_hat[..., 0]
+    phi = z2 @ CD1T - z1 @ CD1sqT - eta_d_ddot + _mv(J, eta_hat @ A1T + nu_hat @ A2T + S_nu)  # (44)
+    Omega1 = CD1 @ K1 + J @ K2  # (47)
     Omega2 = Omega2_matrix(J, nu_hat)  # (48)
     D2 = D2_matrix(Omega1, Omega2, ctrl.d)  # (50)
-    v = phi + z2 @ ctrl.C2.T + _mv(D2, z2) + z1
-    Binv = np.linalg.inv(obs.B)
-    tau = -_mv(JT, v) @ Binv.T  # (45)
-    return BacksteppingTerms(tau, z1, z2, alpha1, phi, D1, D2, Omega1, Omega2, J, K1, K2)
+    v = phi + z2 @ C2T + _mv(D2, z2) + z1
+    tau = _mv(np.swapaxes(J, -1, -2), v) @ BinvT  # (45), with the sign below
+    return BacksteppingTerms(-tau, z1, z2, alpha1, phi, D1, D2, Omega1, Omega2, J, K1, K2)
 
 
 def lyapunov_V(

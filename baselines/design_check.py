@@ -67,6 +67,14 @@ class DesignReport:
 
     def verdict(self) -> str:
         """One paragraph in plain words."""
+        if self.ok and self.design == "riccati":
+            return (
+                f"All applicable checks pass for {self.vessel} (riccati observer): the observer error is exponentially "
+                f"stable at every checked frozen heading (slowest real part {self.max_error_real_part:.3f} Bis). The "
+                f"paper's Lyapunov-equation conditions (18), (68) do not apply to this variant (its gains come from a "
+                f"Riccati equation); closed-loop stability rests on the stable observer error feeding the z-dynamics "
+                f"(51), whose nonlinear damping D1, D2 bounds the cross terms (cascade argument), not on (68)."
+            )
         if self.ok:
             return (
                 f"All conditions hold for {self.vessel} ({self.design} observer): the observer error is "
@@ -74,7 +82,13 @@ class DesignReport:
                 f"of observer + controller are met."
             )
         parts = []
-        if not self.observer_stable:
+        if self.observer_stable:
+            parts.append(
+                f"the observer error is exponentially stable at every checked frozen heading (slowest eigenvalue real "
+                f"part {self.max_error_real_part:.3f} Bis, time constant "
+                f"{-self.time_unit / self.max_error_real_part:.0f} s)"
+            )
+        else:
             rate = self.max_error_real_part
             parts.append(
                 f"the observer is UNSTABLE: its estimation error has a mode growing like exp({rate:.4f} t'') "
@@ -91,14 +105,18 @@ class DesignReport:
             parts.append("P2 is indefinite, so V_obs (14) is not a Lyapunov function")
         if not self.design_matrices_ok:
             parts.append("design matrices are not admissible: " + "; ".join(self.design_matrix_problems))
-        return f"Design for {self.vessel} ({self.design} observer) FAILS: " + "; ".join(parts) + "."
+        return (
+            f"Design for {self.vessel} ({self.design} observer) FAILS {len(self.failures)} check(s) "
+            f"({', '.join(self.failures)}): " + "; ".join(parts) + "."
+        )
 
     def text(self) -> str:
         """Full multi-line report: every check with its numbers, then the verdict."""
         f = lambda a: np.array2string(np.asarray(a), precision=4, separator=", ", suppress_small=True)  # noqa: E731
         yes = lambda b: "n/a" if b is None else ("yes" if b else "NO")  # noqa: E731
         lines = [
-            f"Design check: vessel {self.vessel}, observer design {self.design!r}, K2 form {self.K2_form!r} (Bis units)",
+            f"Design check: vessel {self.vessel}, observer design {self.design!r}, K2 form {self.K2_form!r} "
+            "(Bis units)",
             f"  A2 Hurwitz (course-stable): {yes(self.A2_hurwitz)}   eig(A2) = {f(self.eig_A2)}",
         ]
         if self.P2 is None:
@@ -118,8 +136,13 @@ class DesignReport:
             f"  observer error eigenvalues at frozen heading (max real part {self.max_error_real_part:+.4f} Bis "
             f"= {self.max_error_real_part / self.time_unit:+.5f} 1/s): stable: {yes(self.observer_stable)}",
         ]
-        for psi, ev in zip(self.headings, self.error_eigenvalues, strict=True):
-            lines.append(f"    psi = {np.degrees(psi):6.1f} deg: {f(ev)}")
+        worst = int(np.argmax(self.error_eigenvalues.real.max(axis=1)))
+        lines.append(f"    at psi = {np.degrees(self.headings[0]):.0f} deg: {f(self.error_eigenvalues[0])}")
+        lines.append(
+            f"    worst of {len(self.headings)} headings ({np.degrees(self.headings.min()):.0f}..."
+            f"{np.degrees(self.headings.max()):.0f} deg) at psi = {np.degrees(self.headings[worst]):.0f} deg: "
+            f"{f(self.error_eigenvalues[worst])}"
+        )
         lines.append("  Verdict: " + self.verdict())
         return "\n".join(lines)
 

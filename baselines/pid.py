@@ -11,12 +11,20 @@ measurements (DGPS x, y with ~1 m noise; gyro heading as cos/sin):
    smooth (C2); for a smooth reference that the ship is already on (tracking task) ``eps`` stays at
    zero and ``eta_d = r`` with the reference's exact derivatives as feedforward (no filter lag).
    At the start of an episode ``eta_d`` is the measured pose at rest (the ship is taken smoothly
-   to the set-point, as a DP operator would activate the system).
-2. **Measurement filter.** A model-free kinematic (constant-velocity, alpha-beta) filter per DOF in
-   the earth frame gives filtered ``eta_hat`` and ``eta_hat_dot``; its discrete poles are those of
-   ``s^2 + 2 zeta_f omega_f s + omega_f^2`` (``omega_f = filter_ratio * omega_n``). It is a passive
-   low-pass / filtered derivative: it knows nothing about the ship (that is the Kalman filter's job
-   in :mod:`baselines.kf_lqr`). The measured heading arrives as cos/sin and is unwrapped against the
+   to the set-point, as a DP operator would activate the system). Defaults: ``omega_r = 0.15
+   rad/s`` (a 5 m step settles to 1.5 % in ~55 s, inside the benchmark's 100-150 s set-point
+   intervals) and velocity/acceleration limits from :func:`default_reference_limits`, which keep
+   the reference's damping and inertia forces, coupling included, to 50 % of ``tau_max`` each;
+   the feedback and the disturbances get the rest. Because of the model feedforward the reference
+   may be faster than the feedback loop.
+2. **Measurement filter.** A model-free kinematic (alpha-beta) filter per DOF in the earth frame
+   gives filtered ``eta_hat`` and ``eta_hat_dot``; its discrete poles are those of
+   ``s^2 + 2 zeta_f omega_f s + omega_f^2`` (``omega_f = 4 omega_n = 0.24 rad/s``, ``zeta_f = 1``).
+   It is a passive low-pass / filtered derivative that knows nothing about the ship (that is the
+   Kalman filter's job in :mod:`baselines.kf_lqr`), except that its prediction is driven by the
+   desired acceleration ``eta_d_ddot``: a plain alpha-beta filter lags an accelerating ship by
+   ``2 zeta_f / omega_f * a`` in velocity, which through ``Kd / Kp`` made the supply vessel lead the
+   tracking reference by ~1 m. The measured heading arrives as cos/sin and is unwrapped against the
    estimate, so ``psi_hat`` is continuous.
 3. **Nonlinear PID law** in the body frame (errors rotated with ``J(psi_hat)^T``, heading error
    wrapped to (-pi, pi])::
@@ -47,9 +55,12 @@ measurements (DGPS x, y with ~1 m noise; gyro heading as cos/sin):
    filter bandwidth (``omega_f = 4 omega_n = 0.24 rad/s``), slow enough that 1 m DGPS noise gives
    thrust noise of a few percent of ``tau_max``, and fast enough to hold the ship within ~1 m of the
    set-point against the process noise.
-5. **Anti-windup:** back-calculation at thrust saturation
-   (``z_dot = e + J Ki^-1 (tau - sat(tau)) / T_t``, ``T_t = 1 / omega_n``) plus a clamp of the
-   integral force to ``integral_limit * tau_max`` per DOF.
+5. **Anti-windup** (``anti_windup="conditional"``, default): the integrator is held while any DOF
+   of the command is saturated, and the integral force is clamped to ``integral_limit * tau_max``
+   per DOF. ``"back_calculation"`` (``z_dot = e + J Ki^-1 (tau - sat(tau)) / T_t``,
+   ``T_t = 1 / omega_n``) is available, but with 1 m DGPS noise the saturation excess is mostly
+   P/D-term noise and transient, which it dumps into ``z``: on the tanker that left a 1-2 m offset
+   decaying with ``1 / omega_i`` (~170 s) after each large set-point change.
 
 Actions are ``clip(tau / tau_max, -1, 1)`` (float32). The internal state per env is stored in the
 ``state`` array of the SB3 ``predict`` protocol (layout in :attr:`PIDPolicy.state_layout`).
@@ -57,7 +68,7 @@ Actions are ``clip(tau / tau_max, -1, 1)`` (float32). The internal state per env
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from scipy.linalg import expm
@@ -201,9 +212,10 @@ class ReferenceModel:
     ``|eta_d_dot - r_dot| <= v_max`` and ``|eta_d_ddot - r_ddot| <= a_max`` (up to the small
     overshoot of the inner loops). Integration: semi-implicit Euler at the control step ``dt``.
 
-    Before each step the reference ``r`` of the observation is compared with its Taylor prediction
-    from the previous step; the difference (a set-point jump, or O(dt^3) for a smooth trajectory) is
-    absorbed into ``eps`` so that ``eta_d`` is continuous. The heading reference is unwrapped
+    Before each step the reference ``r`` and ``r_dot`` of the observation are compared with their
+    Taylor prediction from the previous step; the difference (a set-point jump, or O(dt^2) for a
+    smooth trajectory) is absorbed into ``eps`` so that ``eta_d`` and ``eta_d_dot`` are continuous.
+    The reference acceleration passes through (``eta_d_ddot = r_ddot + eps_a``). The heading reference is unwrapped
     against the previous one, and ``eps_psi`` is wrapped, so heading changes take the short way.
 
     State per env (18): ``[eps_eta, eps_v, eps_a, r_prev, r_dot_prev, r_ddot_prev]``.
@@ -222,12 +234,13 @@ class ReferenceModel:
         self.dt = float(dt)
 
     def reset(self, eta0: np.ndarray, r: np.ndarray, r_dot: np.ndarray, r_ddot: np.ndarray) -> np.ndarray:
-        """Initial state (N, 18): ``eta_d = eta0`` at rest, for the reference ``r`` (psi raw)."""
+        """Initial state (N, 18) for the reference ``r`` (psi raw): ``eta_d = eta0`` with
+        ``eta_d_dot = 0`` (the ship is taken to be at rest) and ``eta_d_ddot = r_ddot``."""
         r = r.copy()
         r[:, 2] = unwrap_near(r[:, 2], eta0[:, 2])
         eps = eta0 - r
         eps[:, 2] = wrap_to_pi(eps[:, 2])
-        return np.hstack([eps, -r_dot, -r_ddot, r, r_dot, r_ddot])
+        return np.hstack([eps, -r_dot, np.zeros_like(r_ddot), r, r_dot, r_ddot])
 
     def update(
         self, state: np.ndarray, r: np.ndarray, r_dot: np.ndarray, r_ddot: np.ndarray
@@ -242,10 +255,12 @@ class ReferenceModel:
         rp, rdp, rddp = state[:, 9:12], state[:, 12:15], state[:, 15:18]
         r = r.copy()
         r[:, 2] = unwrap_near(r[:, 2], rp[:, 2])
-        # absorb the unpredicted part of r (set-point jumps) into eps: eta_d stays continuous
+        # absorb the unpredicted part of r and r_dot (set-point jumps) into eps so that eta_d and
+        # eta_d_dot stay continuous; r_ddot is not absorbed (eta_d_ddot = r_ddot + eps_a), since its
+        # step-to-step change dt * r''' is systematic for a smooth trajectory and absorbing it would
+        # feed -r''' into the filter (a lag of |r'''| / omega^3)
         eps = eps - (r - (rp + dt * rdp + 0.5 * dt * dt * rddp))
         eps_v = eps_v - (r_dot - (rdp + dt * rddp))
-        eps_a = eps_a - (r_ddot - rddp)
         eps[:, 2] = wrap_to_pi(eps[:, 2])
         eta_d, eta_d_dot, eta_d_ddot = r + eps, r_dot + eps_v, r_ddot + eps_a
         # propagate the cascade to the next step
@@ -259,11 +274,24 @@ class ReferenceModel:
         return new_state, eta_d, eta_d_dot, eta_d_ddot
 
 
-def default_reference_limits(vessel: Vessel, accel_fraction: float) -> tuple[np.ndarray, np.ndarray]:
-    """Reference-model limits: ``v_max = [0.5 m/s, 0.5 m/s, 1 deg/s]`` and
-    ``a_max = accel_fraction * tau_max / diag(M)`` (leaves thrust for feedback and disturbances)."""
-    v_max = np.array([0.5, 0.5, np.deg2rad(1.0)])
-    a_max = accel_fraction * vessel.tau_max / np.diag(vessel.M)
+def default_reference_limits(
+    vessel: Vessel, accel_fraction: float, velocity_fraction: float = 0.5
+) -> tuple[np.ndarray, np.ndarray]:
+    """Feasible reference-model limits ``(v_max, a_max)`` per DOF [m/s, m/s, rad/s] / [.../s].
+
+    ``v_max_j = min(v_nom_j, velocity_fraction * min_i tau_max_i / |D_ij|)`` with the nominal
+    ``v_nom = [0.5 m/s, 0.5 m/s, 1 deg/s]`` and ``a_max_j = accel_fraction * min_i tau_max_i / |M_ij|``:
+    a reference moving at ``v_max`` (``a_max``) in DOF j needs at most that fraction of the thrust in
+    every DOF, *including the coupling*. This matters for the tanker, whose sway-yaw damping
+    ``d23 = 4.7e8 N s`` turns a 1 deg/s yaw rate into 8 MN of sway force (3.4 x its limit); its yaw
+    reference rate is limited to ~0.07 deg/s.
+    """
+    tmax = vessel.tau_max[:, None]
+    with np.errstate(divide="ignore"):
+        v_cap = np.min(np.where(vessel.D != 0.0, tmax / np.abs(vessel.D), np.inf), axis=0)
+        a_cap = np.min(np.where(vessel.M != 0.0, tmax / np.abs(vessel.M), np.inf), axis=0)
+    v_max = np.minimum(np.array([0.5, 0.5, np.deg2rad(1.0)]), velocity_fraction * v_cap)
+    a_max = accel_fraction * a_cap
     return v_max, a_max
 
 
@@ -294,16 +322,17 @@ class PIDPolicy:
         zeta: closed-loop relative damping (default 0.9).
         integral_ratio: ``omega_i / omega_n`` (default 0.1; 0 disables integral action).
         filter_ratio: ``omega_f / omega_n`` of the alpha-beta measurement filter (default 4).
-        filter_zeta: damping of the filter poles (default 0.8).
-        reference_omega: reference-model bandwidth [rad/s] (default ``omega_n``).
-        v_max: reference-model velocity limits [m/s, m/s, rad/s] (default 0.5, 0.5, 1 deg/s).
-        accel_fraction: reference acceleration limit as a fraction of ``tau_max / diag(M)``.
+        filter_zeta: damping of the filter poles (default 1: critically damped).
+        reference_omega: reference-model bandwidth [rad/s] (default 0.15).
+        v_max: reference-model velocity limits [m/s, m/s, rad/s] (default: :func:`default_reference_limits`).
+        accel_fraction, velocity_fraction: reference limits (see :func:`default_reference_limits`).
         integral_limit: clamp of the integral force, fraction of ``tau_max`` (default 0.5).
-        tracking_time: anti-windup back-calculation time constant [s] (default ``1 / omega_n``).
+        tracking_time: back-calculation time constant [s] (default ``1 / omega_n``).
         feedforward: add ``M nu_d_dot + D nu_d + K eta_d`` of the reference (default True).
+        anti_windup: ``"conditional"`` (default) or ``"back_calculation"``.
     """
 
-    state_layout: dict[str, slice] = {
+    state_layout: ClassVar[dict[str, slice]] = {
         "reference": slice(0, 18),
         "eta_hat_prior": slice(18, 21),
         "eta_hat_dot_prior": slice(21, 24),
@@ -320,14 +349,19 @@ class PIDPolicy:
         zeta: float = 0.9,
         integral_ratio: float = 0.1,
         filter_ratio: float = 4.0,
-        filter_zeta: float = 0.8,
-        reference_omega: float | None = None,
+        filter_zeta: float = 1.0,
+        reference_omega: float = 0.15,
         v_max: np.ndarray | None = None,
-        accel_fraction: float = 0.3,
+        accel_fraction: float = 0.5,
+        velocity_fraction: float = 0.5,
         integral_limit: float = 0.5,
         tracking_time: float | None = None,
         feedforward: bool = True,
+        anti_windup: str = "conditional",
     ) -> None:
+        if anti_windup not in ("conditional", "back_calculation"):
+            raise ValueError(f"anti_windup must be 'conditional' or 'back_calculation', got {anti_windup!r}")
+        self.anti_windup = anti_windup
         if not (omega_n > 0.0 and zeta > 0.0 and dt > 0.0 and filter_ratio > 0.0):
             raise ValueError("omega_n, zeta, dt and filter_ratio must be > 0")
         if integral_ratio < 0.0 or integral_limit < 0.0:
@@ -345,9 +379,9 @@ class PIDPolicy:
         self.Ki_inv = np.linalg.inv(self.Ki) if wi > 0.0 else np.zeros((3, 3))
         self.omega_f = float(filter_ratio) * self.omega_n
         self.alpha, self.beta = alpha_beta_gains(self.omega_f, float(filter_zeta), self.dt)
-        v_lim, a_lim = default_reference_limits(vessel, accel_fraction)
+        v_lim, a_lim = default_reference_limits(vessel, accel_fraction, velocity_fraction)
         self.reference = ReferenceModel(
-            self.omega_n if reference_omega is None else float(reference_omega),
+            float(reference_omega),
             v_lim if v_max is None else np.asarray(v_max, dtype=np.float64),
             a_lim,
             self.dt,
@@ -425,13 +459,19 @@ class PIDPolicy:
                 z[clamped] = rotate(psi[clamped], -(tau_i_c[clamped] @ self.Ki_inv.T))
             tau += tau_i_c
         tau_sat = np.clip(tau, -vessel.tau_max, vessel.tau_max)
-        if self.omega_i > 0.0:  # integral with back-calculation anti-windup
-            excess = tau - tau_sat
-            z = z + dt * (e + rotate(psi, excess @ self.Ki_inv.T) / self.tracking_time)
+        if self.omega_i > 0.0:
+            if self.anti_windup == "back_calculation":
+                excess = tau - tau_sat
+                z = z + dt * (e + rotate(psi, excess @ self.Ki_inv.T) / self.tracking_time)
+            else:  # conditional integration: hold z while any DOF is saturated
+                free = np.all(tau == tau_sat, axis=1)
+                z = z + dt * e * free[:, None]
         new = np.empty_like(st)
         new[:, 0:18] = ref_state
-        new[:, 18:21] = eta_hat + dt * eta_hat_dot
-        new[:, 21:24] = eta_hat_dot
+        # filter prediction, aided by the desired acceleration (removes the alpha-beta lag of
+        # 2 zeta_f / omega_f * acceleration on accelerating references)
+        new[:, 18:21] = eta_hat + dt * eta_hat_dot + (0.5 * dt * dt) * eta_d_ddot
+        new[:, 21:24] = eta_hat_dot + dt * eta_d_ddot
         new[:, 24:27] = z
         return tau_sat, new
 
@@ -479,15 +519,15 @@ __all__ = [
     "PIDPolicy",
     "ReferenceModel",
     "alpha_beta_gains",
+    "config_value",
     "default_reference_limits",
-    "wrap_to_pi",
-    "unwrap_near",
+    "discretize_zoh",
+    "prepare_batch",
+    "reference_feedforward",
     "rotate",
     "rotate_T",
     "rotation_matrix",
-    "discretize_zoh",
-    "prepare_batch",
     "split_observation",
-    "reference_feedforward",
-    "config_value",
+    "unwrap_near",
+    "wrap_to_pi",
 ]

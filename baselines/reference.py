@@ -2,10 +2,12 @@
 
 :class:`ReferencePolicy` speaks Stable-Baselines3's ``predict(obs, state=None, episode_start=None,
 deterministic=True)``; it is batched over N envs and carries the observer and reference-model state in the
-returned ``state`` array of shape (N, 15)::
+returned ``state`` array of shape (N, 21)::
 
-    state[:, 0:6]   x_hat = [eta_hat, nu_hat]           SI (m, m, rad, m/s, m/s, rad/s), estimate at this step
-    state[:, 6:15]  reference-model state [eta_d, eta_d_dot, eta_d_ddot]   SI (unused in "observed" mode)
+    state[:, 0:6]    x_hat = [eta_hat, nu_hat] at the last call's sample   SI (m, m, rad, m/s, m/s, rad/s)
+    state[:, 6:9]    the last call's measurement y = [x, y, psi]          SI (psi continuous)
+    state[:, 9:12]   the force applied after the last call                 [N, N, N m]
+    state[:, 12:21]  reference-model state [eta_d, eta_d_dot, eta_d_ddot] SI (unused in "observed" mode)
 
 Rows where ``episode_start`` is True (all rows when ``state`` is None) are re-initialised from the current
 observation: ``eta_hat = y``, ``nu_hat = 0``, the reference model at rest at ``y``.
@@ -13,16 +15,16 @@ observation: ``eta_hat = y``, ``nu_hat = 0``, the reference model at rest at ``y
 One call, for the observation at ``t_k`` (14-dim layout of docs/design.md; extra trailing entries, e.g.
 from :class:`dp_gym.wrappers.ObserverWrapper`, are ignored):
 
-1. ``y_k = [x, y, atan2(sin psi, cos psi)]`` with the heading unwrapped against ``psi_hat``.
+1. ``y_k = [x, y, atan2(sin psi, cos psi)]``; the observer (10)-(11) is propagated from ``t_{k-1}`` to ``t_k``
+   with the applied ``tau_{k-1}`` and the midpoint ``(y_{k-1} + y_k) / 2`` held (RK4; see :mod:`dp_gym.observer`
+   for why the midpoint), then the heading of ``y_k`` is unwrapped against ``psi_hat``.
 2. Reference: set-point envs (``config.reference == "setpoint"``) run the reference model
    (``policy.setpoint_reference``, default the limited 3rd-order filter) on the observed set-point; trajectory
    envs use the observed reference and its derivatives directly (``policy.trajectory_reference = "observed"``).
 3. ``tau = law(eta_hat_k, nu_hat_k, y_k, eta_d, eta_d_dot, eta_d_ddot)`` (45), Bis inside, SI outside.
 4. Saturation: ``a = clip(tau / tau_max, -1, 1)`` per DOF (``"clip"``, the env's own rule, default) or
    ``a = tau / (tau_max * max(1, max_i |tau_i| / tau_max_i))`` (``"scale"``: keeps the direction). ``tau_max``
-   is always the env's. The applied ``a * tau_max`` (not the command) drives the observer.
-5. The observer advances to ``t_{k+1}`` with ``y_k`` and the applied tau held (RK4); that is the estimate
-   the next call uses.
+   is always the env's. The applied ``a * tau_max`` (not the command) is stored for the next propagation.
 
 Certainty equivalence: the law and observer use ``env.unwrapped.vessel`` unless a different ``vessel`` is
 given (model-error studies). For a course-unstable model (A2 not Hurwitz, the tanker) the policy uses the
@@ -52,12 +54,12 @@ from baselines.reference_models import (
     init_state,
     make_reference_model,
 )
-from dp_gym.observer import ObserverConfig, observer_step_si, unwrap_to
+from dp_gym.observer import ObserverConfig, midpoint_measurement, observer_step_si, unwrap_to
 from dp_gym.vessel import Vessel
 
 DEFAULT_CONFIG_PATH = Path(__file__).resolve().parent.parent / "configs" / "reference_paper.toml"
 OBS_DIM = 14
-STATE_SIZE = 6 + STATE_DIM
+STATE_SIZE = 12 + STATE_DIM
 SETPOINT_REFERENCES = ("lowpass2", "smooth3", "none")
 TRAJECTORY_REFERENCES = ("observed", "lowpass2", "smooth3")
 SATURATIONS = ("clip", "scale")
@@ -295,12 +297,14 @@ class ReferencePolicy:
         return STATE_SIZE
 
     def initial_state(self, obs: np.ndarray) -> np.ndarray:
-        """State (N, 15) for episodes starting at observation ``obs`` (N, >=14)."""
+        """State (N, 21) for episodes starting at observation ``obs`` (N, >=14): ``eta_hat = y``, ``nu_hat = 0``,
+        reference model at rest at ``y``."""
         obs = np.atleast_2d(np.asarray(obs, dtype=np.float64))
         y = _measurement(obs)
         st = np.zeros((obs.shape[0], STATE_SIZE))
         st[:, 0:3] = y
-        st[:, 6:] = init_state(y)
+        st[:, 6:9] = y
+        st[:, 12:] = init_state(y)
         return st
 
     def predict(
@@ -310,7 +314,7 @@ class ReferencePolicy:
         episode_start: np.ndarray | None = None,
         deterministic: bool = True,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Actions (N, 3) float32 in [-1, 1] (or (3,) for a single observation) and the next state (N, 15).
+        """Actions (N, 3) float32 in [-1, 1] (or (3,) for a single observation) and the next state (N, 21).
 
         ``deterministic`` is accepted for SB3 compatibility; the policy is always deterministic.
         """
@@ -321,18 +325,21 @@ class ReferencePolicy:
         if obs.ndim != 2 or obs.shape[1] < OBS_DIM:
             raise ValueError(f"observation must have shape (N, >={OBS_DIM}) or (>={OBS_DIM},), got {obs_in.shape}")
         n = obs.shape[0]
+        y = _measurement(obs)
         if state is None:
             st = self.initial_state(obs)
         else:
             st = np.array(state, dtype=np.float64).reshape(n, -1)
             if st.shape != (n, STATE_SIZE):
                 raise ValueError(f"state must have shape ({n}, {STATE_SIZE}), got {np.shape(state)}")
-            if episode_start is not None:
-                start = np.asarray(episode_start, dtype=bool).reshape(n)
-                if start.any():
-                    st[start] = self.initial_state(obs[start])
+            start = np.zeros(n, dtype=bool) if episode_start is None else np.asarray(episode_start, bool).reshape(n)
+            # (10)-(11): t_{k-1} -> t_k with tau_{k-1} and the midpoint measurement held
+            st[:, :6] = observer_step_si(
+                st[:, :6], midpoint_measurement(st[:, 6:9], y), st[:, 9:12], self.dt, self.vessel, self.obs_gains
+            )
+            if start.any():
+                st[start] = self.initial_state(obs[start])
         x_hat = st[:, :6]
-        y = _measurement(obs)
         y[:, 2] = unwrap_to(y[:, 2], x_hat[:, 2])
 
         # reference
@@ -346,9 +353,9 @@ class ReferencePolicy:
                 eta_d_dot, eta_d_ddot = obs[:, 8:11].copy(), obs[:, 11:14].copy()
             else:
                 eta_d_dot, eta_d_ddot = np.zeros((n, 3)), np.zeros((n, 3))
-            ref_next = st[:, 6:]
+            ref_next = st[:, 12:]
         else:
-            eta_d, eta_d_dot, eta_d_ddot, ref_next = self.reference.step(st[:, 6:], r)
+            eta_d, eta_d_dot, eta_d_ddot, ref_next = self.reference.step(st[:, 12:], r)
 
         tau_cmd = self.controller.tau(x_hat[:, :3], x_hat[:, 3:], y, eta_d, eta_d_dot, eta_d_ddot)  # (45)
         self.last_tau_command = tau_cmd
@@ -358,8 +365,10 @@ class ReferencePolicy:
         a = np.clip(a, -1.0, 1.0).astype(np.float32)
         tau_applied = a.astype(np.float64) * self.tau_max
         new_state = np.empty_like(st)
-        new_state[:, :6] = observer_step_si(x_hat, y, tau_applied, self.dt, self.vessel, self.obs_gains)
-        new_state[:, 6:] = ref_next
+        new_state[:, :6] = x_hat
+        new_state[:, 6:9] = y
+        new_state[:, 9:12] = tau_applied
+        new_state[:, 12:] = ref_next
         return (a[0] if single else a), new_state
 
 

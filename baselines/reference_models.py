@@ -9,7 +9,9 @@
   ``eta_d''' + (2 zeta + 1) omega eta_d'' + (2 zeta + 1) omega^2 eta_d' + omega^3 eta_d = omega^3 r``,
   with the acceleration clipped to ``a_max`` and the velocity to ``v_max`` per DOF (when the velocity
   is at its limit the reported acceleration is zero, so the triple stays consistent). Integrated with
-  ``substeps`` semi-implicit Euler steps per sample. ``eta_d_ddot`` is continuous and bounded.
+  ``substeps`` semi-implicit Euler steps per sample. ``eta_d_ddot`` is bounded and starts from zero at a
+  set-point step (jerk-limited); it is continuous except where the velocity limit engages (the acceleration
+  then drops to zero within one substep).
 
 Both models are pure functions of an explicit state ``(N, 9) = [eta_d, eta_d_dot, eta_d_ddot]`` so a
 policy can carry them in its SB3 ``state`` array. Heading set-points are moved to the branch nearest the
@@ -21,6 +23,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 import scipy.linalg
 
@@ -110,7 +113,7 @@ class Smooth3Config:
 def init_state(eta0: np.ndarray) -> np.ndarray:
     """Reference state (N, 9) at rest at ``eta0`` (N, 3) or (3,) [m, m, rad]."""
     eta0 = np.atleast_2d(np.asarray(eta0, dtype=np.float64))
-    out = np.zeros(eta0.shape[:-1] + (STATE_DIM,))
+    out = np.zeros((*eta0.shape[:-1], STATE_DIM))
     out[..., :3] = eta0
     return out
 
@@ -150,6 +153,25 @@ class LowPass2:
         return eta.copy(), v.copy(), acc, nxt
 
 
+@numba.njit(cache=True)
+def _smooth3_substeps(eta, v, a, r, v_max, a_max, k1, k2, k3, h, n):
+    """In place: ``n`` semi-implicit Euler substeps of the limited 3rd-order filter, rows (N, 3)."""
+    for i in range(eta.shape[0]):
+        for j in range(3):
+            e, vv, aa, rr = eta[i, j], v[i, j], a[i, j], r[i, j]
+            for _ in range(n):
+                jerk = k3 * (rr - e) - k2 * vv - k1 * aa
+                aa = min(max(aa + h * jerk, -a_max[j]), a_max[j])
+                v_new = vv + h * aa
+                if abs(v_new) >= v_max[j]:  # velocity limit: hold it, no acceleration beyond it
+                    v_new = min(max(v_new, -v_max[j]), v_max[j])
+                    if aa * v_new > 0.0:
+                        aa = 0.0
+                e += 0.5 * h * (vv + v_new)
+                vv = v_new
+            eta[i, j], v[i, j], a[i, j] = e, vv, aa
+
+
 class Smooth3:
     """3rd-order reference filter with velocity and acceleration limits (see module doc)."""
 
@@ -172,16 +194,12 @@ class Smooth3:
         out = (eta.copy(), v.copy(), a.copy())
         r = np.array(r, dtype=np.float64)
         r[..., 2] = unwrap_to(r[..., 2], eta[..., 2])
-        h = self.dt / c.substeps
-        for _ in range(c.substeps):
-            jerk = k3 * (r - eta) - k2 * v - k1 * a
-            a = np.clip(a + h * jerk, -self.a_max, self.a_max)
-            v_new = v + h * a
-            sat = np.abs(v_new) >= self.v_max
-            v_new = np.clip(v_new, -self.v_max, self.v_max)
-            a = np.where(sat & (a * v_new > 0.0), 0.0, a)
-            eta = eta + 0.5 * h * (v + v_new)
-            v = v_new
+        eta2 = np.ascontiguousarray(eta.reshape(-1, 3))
+        v2 = np.ascontiguousarray(v.reshape(-1, 3))
+        a2 = np.ascontiguousarray(a.reshape(-1, 3))
+        _smooth3_substeps(eta2, v2, a2, np.ascontiguousarray(r.reshape(-1, 3)), self.v_max, self.a_max,
+                          k1, k2, k3, self.dt / c.substeps, c.substeps)
+        eta, v, a = eta2.reshape(eta.shape), v2.reshape(v.shape), a2.reshape(a.shape)
         nxt = np.concatenate([eta, v, a], axis=-1)
         return out[0], out[1], out[2], nxt
 

@@ -317,7 +317,7 @@ def observer_step(
     J = rotation(psi)
     K1 = gains.K1(psi)
     K2 = gains.K2(psi)
-    F = np.empty(x_hat.shape[:-1] + (6, 6))
+    F = np.empty((*x_hat.shape[:-1], 6, 6))
     F[..., :3, :3] = -K1
     F[..., :3, 3:] = J
     F[..., 3:, :3] = gains.A1 - K2

@@ -17,27 +17,25 @@ from dp_gym.dynamics import derivative_scalar, pack_params, rotate
 from dp_gym.vessel import Vessel
 
 
-@numba.njit(cache=True)
-def rk4_step(x, tau, current, params, dt, substeps, work):  # noqa: ANN001
-    """Advance ``x`` (6,) in place by ``dt`` [s] with ``substeps`` classical RK4 steps.
+@numba.njit(cache=True, inline="always")
+def rk4_scalar(X, Y, PSI, U, V, R, t0, t1, t2, vcx, vcy, params, dt, substeps):  # noqa: ANN001, ANN201
+    """``substeps`` classical RK4 steps over ``dt`` [s] on scalars; returns the new state and
+    (cos, sin) of the new heading as an 8-tuple.
 
-    ``tau`` and ``current`` are held constant over ``dt`` (zero-order hold). ``work`` is a
-    scratch array with at least 2 entries: on return ``work[0:2]`` holds (cos, sin) of the new
-    heading. cos/sin of the heading are evaluated once at the start of the step; the stage
-    headings are reached by exact small-angle rotations (:func:`dp_gym.dynamics.rotate`).
+    ``t0..t2`` body force [N, N, N m] and the current ``vcx, vcy`` [m/s] are held over ``dt``
+    (zero-order hold). cos/sin of the heading are evaluated once at the start of the step; the
+    stage headings are reached by exact small-angle rotations (:func:`dp_gym.dynamics.rotate`).
     """
     h = dt / substeps
-    t0, t1, t2 = tau[0], tau[1], tau[2]
-    vcx, vcy = current[0], current[1]
+    hh = 0.5 * h
+    w = h / 6.0
     p = params
-    X, Y, PSI, U, V, R = x[0], x[1], x[2], x[3], x[4], x[5]
     psi0 = PSI
     c0 = math.cos(psi0)
     s0 = math.sin(psi0)
     for _ in range(substeps):
         c, s = rotate(c0, s0, PSI - psi0)
         a0, a1, a2, a3, a4, a5 = derivative_scalar(X, Y, PSI, U, V, R, c, s, t0, t1, t2, vcx, vcy, p)
-        hh = 0.5 * h
         c, s = rotate(c0, s0, PSI + hh * a2 - psi0)
         b0, b1, b2, b3, b4, b5 = derivative_scalar(
             X + hh * a0, Y + hh * a1, PSI + hh * a2, U + hh * a3, V + hh * a4, R + hh * a5, c, s, t0, t1, t2, vcx, vcy,
@@ -49,15 +47,25 @@ def rk4_step(x, tau, current, params, dt, substeps, work):  # noqa: ANN001
         c, s = rotate(c0, s0, PSI + h * e2 - psi0)
         f0, f1, f2, f3, f4, f5 = derivative_scalar(
             X + h * e0, Y + h * e1, PSI + h * e2, U + h * e3, V + h * e4, R + h * e5, c, s, t0, t1, t2, vcx, vcy, p)
-        w = h / 6.0
         X += w * (a0 + 2.0 * b0 + 2.0 * e0 + f0)
         Y += w * (a1 + 2.0 * b1 + 2.0 * e1 + f1)
         PSI += w * (a2 + 2.0 * b2 + 2.0 * e2 + f2)
         U += w * (a3 + 2.0 * b3 + 2.0 * e3 + f3)
         V += w * (a4 + 2.0 * b4 + 2.0 * e4 + f4)
         R += w * (a5 + 2.0 * b5 + 2.0 * e5 + f5)
-    x[0], x[1], x[2], x[3], x[4], x[5] = X, Y, PSI, U, V, R
     c, s = rotate(c0, s0, PSI - psi0)
+    return X, Y, PSI, U, V, R, c, s
+
+
+@numba.njit(cache=True)
+def rk4_step(x, tau, current, params, dt, substeps, work):  # noqa: ANN001
+    """Advance ``x`` (6,) in place by ``dt`` [s] with ``substeps`` RK4 steps (see :func:`rk4_scalar`).
+
+    ``work`` (>= 2 entries) receives (cos, sin) of the new heading.
+    """
+    X, Y, PSI, U, V, R, c, s = rk4_scalar(x[0], x[1], x[2], x[3], x[4], x[5], tau[0], tau[1], tau[2], current[0],
+                                          current[1], params, dt, substeps)
+    x[0], x[1], x[2], x[3], x[4], x[5] = X, Y, PSI, U, V, R
     work[0] = c
     work[1] = s
 
@@ -86,4 +94,4 @@ def simulate(
 
 
 
-__all__ = ["rk4_step", "simulate"]
+__all__ = ["rk4_scalar", "rk4_step", "simulate"]

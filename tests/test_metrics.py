@@ -158,7 +158,7 @@ def test_episode_metrics_keys_and_consistency() -> None:
     eta = eta_d + np.array([1.0, 0.0, 0.01])
     tau = np.tile(0.1 * TAU_MAX, (t.size, 1))
     out = m.episode_metrics(t, eta, eta_d, tau, TAU_MAX, watch_radius=2.0)
-    assert set(out) == set(m.METRIC_NAMES) - {k for k in m.METRIC_NAMES if k.startswith("est_")}
+    assert set(out) == set(m.METRIC_NAMES) - {k for k in m.METRIC_NAMES if k.startswith("est_")} - {"drift_off"}
     assert out["pos_rms"] == pytest.approx(1.0)
     assert out["heading_max"] == pytest.approx(0.01)
     assert out["watch_fraction"] == 1.0
@@ -173,7 +173,7 @@ def test_nan_is_reported_not_dropped() -> None:
     eta_d = _still(t)
     eta = eta_d.copy()
     eta[37, 0] = np.nan
-    out = m.episode_metrics(t, eta, eta_d, np.zeros((t.size, 3)), TAU_MAX)
+    out = m.episode_metrics(t, eta, eta_d, np.zeros((t.size, 3)), TAU_MAX, drift_window="episode")
     for k in ("pos_rms", "pos_iae", "pos_max", "watch_fraction", "settling_time", "drift_off"):
         assert np.isnan(out[k]), k
     assert out["heading_rms"] == 0.0  # heading itself is clean
@@ -187,3 +187,23 @@ def test_bad_shapes_raise() -> None:
         m.rms(t[::-1], np.zeros(t.size))
     with pytest.raises(ValueError):
         m.position_error(np.zeros((3, 2)), np.zeros((3, 2)))
+
+
+def test_episode_settling_counts_start_only_without_setpoint_changes() -> None:
+    # a 3 m initial offset removed at 1 m/s, then a 10 m set-point step at t = 50 s reached at once:
+    # with a change, the initial transient is not a settling event (settling_time = 0 after the step)
+    t = _grid(100.0, 0.1)
+    eta_d = _still(t)
+    eta = _still(t)
+    eta[:, 0] = np.clip(3.0 - t, 0.0, None)
+    tau = np.zeros((t.size, 3))
+    out = m.episode_metrics(t, eta, eta_d, tau, TAU_MAX, settle_position_tol=1.0)
+    assert out["settling_time"] == pytest.approx(2.0, abs=0.1 + 1e-9)  # e_p = 3 - t reaches the 1 m band at 2 s
+    eta_d[t >= 50.0, 0] = 10.0
+    eta[t >= 50.0, 0] = 10.0
+    out = m.episode_metrics(t, eta, eta_d, tau, TAU_MAX, settle_position_tol=1.0)
+    assert out["settling_time"] == 0.0
+    out = m.episode_metrics(t, eta, eta_d, tau, TAU_MAX, drift_window=(40.0, 60.0))
+    assert out["drift_off"] == pytest.approx(10.0)
+    with pytest.raises(ValueError):
+        m.episode_metrics(t, eta, eta_d, tau, TAU_MAX, drift_window="outage")

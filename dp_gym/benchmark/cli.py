@@ -208,8 +208,16 @@ def main(argv: list[str] | None = None) -> int:
         except ImportError as exc:
             print(f"dp-gym bench: plots skipped ({exc}); install dp-gym[plot]", file=sys.stderr)
     print(md)
-    n_failed = sum(1 for r in rows if r.get("status") != "ok")
-    print(f"\n{len(rows)} episodes ({n_failed} failed) in {elapsed:.1f} s; results in {run_dir}")
+    failed = [r for r in rows if r.get("status") != "ok"]
+    if failed:
+        kinds = dict.fromkeys(
+            (r["policy"], r["status"], (r.get("error") or "").splitlines()[0][:160] if r.get("error") else "")
+            for r in failed
+        )
+        print("\nfailed episodes (see episodes.csv):")
+        for pol, status, err in list(kinds)[:10]:
+            print(f"  {pol}: {status}: {err}")
+    print(f"\n{len(rows)} episodes ({len(failed)} failed) in {elapsed:.1f} s; results in {run_dir}")
     return 0
 
 

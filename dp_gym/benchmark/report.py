@@ -333,7 +333,7 @@ def plot_run(
         scenarios = list(dict.fromkeys(c["scenario"] for c in cells))
         pols = list(policies or dict.fromkeys(c["policy"] for c in cells))
         by = {(c["scenario"], c["policy"]): c for c in cells}
-        fig, ax = plt.subplots(figsize=(max(8, 1.3 * len(scenarios) * max(1, len(pols)) / 2), 5))
+        fig, ax = plt.subplots(figsize=(min(16.0, max(8.0, 0.45 * len(scenarios) * max(1, len(pols)))), 5.5))
         width = 0.8 / max(1, len(pols))
         x = np.arange(len(scenarios))
         for j, p in enumerate(pols):

@@ -418,6 +418,9 @@ def _run_vectorized(
             m = _nan_metrics(has_est, mk.get("drift_window") is not None)
         row.update(m)
         row["cost"] = episode_cost(row, cost_weights) if row["status"] == "ok" else float("nan")
+        if row["status"] == "ok" and math.isnan(row["cost"]):  # a NaN in a cost term fails the episode
+            row["status"] = "nan_metric"
+            row["error"] = f"NaN in {', '.join(row.get('nan_metrics', []))}"
         row["wall_time"] = wall
         rows.append(row)
         if run_dir is not None and seed in save and last[i] >= 1:

@@ -180,8 +180,17 @@ class Scenario:
         out.update(self.metric_kwargs)
         return out
 
+    def resolved_env_config(self) -> dict[str, Any]:
+        """Every field of the env configuration this scenario runs with (registered kwargs + overrides)."""
+        env = self.make_env()
+        try:
+            cfg = env.unwrapped.config
+            return _jsonable(cfg.to_dict() if hasattr(cfg, "to_dict") else vars(cfg))
+        finally:
+            env.close()
+
     def to_dict(self) -> dict[str, Any]:
-        """JSON-friendly description (for the run folder's ``config.json``)."""
+        """JSON-friendly description (for the run folder's ``config.json``), with the resolved env config."""
         return {
             "name": self.name,
             "env_id": self.env_id,
@@ -194,6 +203,8 @@ class Scenario:
             "train_seeds": [self.train_seeds.start, self.train_seeds.stop],
             "policy_kwargs": _jsonable(self.policy_kwargs),
             "metric_kwargs": _jsonable(self.resolved_metric_kwargs()),
+            "n_steps": self.n_steps,
+            "env_config": self.resolved_env_config(),
         }
 
 

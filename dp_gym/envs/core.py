@@ -31,7 +31,7 @@ from dp_gym.disturbances import D_DIM, D_ON, DS_DIM, disturbance_step, wave_step
 from dp_gym.dynamics import N_PARAMS, pack_params, rotate, wrap_angle
 from dp_gym.envs.config import MAX_SETPOINTS, DPEnvConfig
 from dp_gym.noise import SLOT_DIST, SLOT_MEAS, SLOT_PROCESS, SLOT_WAVE, SLOTS_PER_STEP, draw_key, normal_pair, normals
-from dp_gym.simulator import rk4_step
+from dp_gym.simulator import rk4_scalar
 
 OBS_DIM = 14
 # aux row layout (float64 ground truth written by the kernel, then scratch space)
@@ -161,140 +161,132 @@ def action_dim(cfg: DPEnvConfig) -> int:
 # --- compiled pieces --------------------------------------------------------------------------
 
 
-@numba.njit(cache=True)
-def _reference(t, row, out):  # noqa: ANN001
-    """Reference at time t: set-point schedule plus a * (1 - cos(w t)) per DOF.
+# All compiled helpers index the state/aux arrays by row (no per-env array views: creating a view
+# costs reference counting, which dominated the step time of the first implementation).
 
-    Writes (eta_r, eta_r_dot, eta_r_ddot) to out[0:9]; returns (cos psi_r, sin psi_r).
+
+@numba.njit(cache=True, inline="always")
+def _reference(t, S, i, aux):  # noqa: ANN001
+    """Reference of row i at time t: set-point schedule plus a * (1 - cos(w t)) per DOF.
+
+    Writes (eta_r, eta_r_dot, eta_r_ddot) to aux[i, A_ETA_D:A_ETA_D + 9]; returns (cos, sin) psi_r.
     """
     j = 0
     for m in range(1, MAX_SETPOINTS):
-        if row[S_SPT + m] <= t:
+        if S[i, S_SPT + m] <= t:
             j = m
         else:
             break
     for d in range(3):
-        a = row[S_TRAJ + d]
-        base = row[S_SPV + 3 * j + d]
+        a = S[i, S_TRAJ + d]
+        base = S[i, S_SPV + 3 * j + d]
         if a != 0.0:
-            w = row[S_TRAJ + 3 + d]
+            w = S[i, S_TRAJ + 3 + d]
             c = math.cos(w * t)
             s = math.sin(w * t)
-            out[d] = base + a * (1.0 - c)
-            out[3 + d] = a * w * s
-            out[6 + d] = a * w * w * c
+            aux[i, A_ETA_D + d] = base + a * (1.0 - c)
+            aux[i, A_ETA_D_DOT + d] = a * w * s
+            aux[i, A_ETA_D_DDOT + d] = a * w * w * c
         else:
-            out[d] = base
-            out[3 + d] = 0.0
-            out[6 + d] = 0.0
-    if row[S_TRAJ + 2] != 0.0:
-        return math.cos(out[2]), math.sin(out[2])
-    return row[S_SPCS + 2 * j], row[S_SPCS + 2 * j + 1]
+            aux[i, A_ETA_D + d] = base
+            aux[i, A_ETA_D_DOT + d] = 0.0
+            aux[i, A_ETA_D_DDOT + d] = 0.0
+    if S[i, S_TRAJ + 2] != 0.0:
+        return math.cos(aux[i, A_ETA_D + 2]), math.sin(aux[i, A_ETA_D + 2])
+    return S[i, S_SPCS + 2 * j], S[i, S_SPCS + 2 * j + 1]
 
 
-@numba.njit(cache=True)
-def _measure(row, P, force, c, s):  # noqa: ANN001
-    """Update the held measurement of one env at its step index (a fix when due, or when ``force``).
+@numba.njit(cache=True, inline="always")
+def _measure(S, i, P, force, c, s):  # noqa: ANN001
+    """Update the held measurement of row i at its step index (a fix when due, or when ``force``).
 
     ``c, s`` are cos/sin of the true heading, used to form cos/sin of the measured heading.
     """
-    k = np.int64(row[S_K])
+    k = np.int64(S[i, S_K])
     t = k * P[P_CFG + C_DT]
     pper = np.int64(P[P_CFG + C_PPER])
     hper = np.int64(P[P_CFG + C_HPER])
-    key = np.uint64(row[S_KEY])
+    key = np.uint64(S[i, S_KEY])
     slot = SLOTS_PER_STEP * k + SLOT_MEAS
-    in_outage = row[S_OUT] <= t < row[S_OUT + 1]
+    in_outage = S[i, S_OUT] <= t < S[i, S_OUT + 1]
     if force or (k % pper == 0 and not in_outage):
         n0 = 0.0
         n1 = 0.0
-        if row[S_SIG] > 0.0 or row[S_SIG + 1] > 0.0:
+        if S[i, S_SIG] > 0.0 or S[i, S_SIG + 1] > 0.0:
             n0, n1 = normal_pair(key, slot)
-        row[S_Y] = row[S_X] + row[S_WOFF] + row[S_SIG] * n0
-        row[S_Y + 1] = row[S_X + 1] + row[S_WOFF + 1] + row[S_SIG + 1] * n1
+        S[i, S_Y] = S[i, S_X] + S[i, S_WOFF] + S[i, S_SIG] * n0
+        S[i, S_Y + 1] = S[i, S_X + 1] + S[i, S_WOFF + 1] + S[i, S_SIG + 1] * n1
     if force or k % hper == 0:
-        e = row[S_WOFF + 2]
-        if row[S_SIG + 2] > 0.0:
+        e = S[i, S_WOFF + 2]
+        if S[i, S_SIG + 2] > 0.0:
             n2, _ = normal_pair(key, slot + 2)
-            e += row[S_SIG + 2] * n2
-        row[S_Y + 2] = row[S_X + 2] + e
+            e += S[i, S_SIG + 2] * n2
+        S[i, S_Y + 2] = S[i, S_X + 2] + e
         yc, ys = rotate(c, s, e)
-        row[S_YCS] = yc
-        row[S_YCS + 1] = ys
+        S[i, S_YCS] = yc
+        S[i, S_YCS + 1] = ys
 
 
-@numba.njit(cache=True)
-def _observe(row, P, a_thr, o, aux):  # noqa: ANN001
-    """Write obs ``o`` (14,) and ground truth ``aux`` (AUX_DIM,) of one env at its current step."""
-    t = row[S_K] * P[P_CFG + C_DT]
-    ref = aux[A_ETA_D : A_ETA_D + 9]
-    cr, sr = _reference(t, row, ref)
+@numba.njit(cache=True, inline="always")
+def _observe(S, i, P, a_thr, obs, aux):  # noqa: ANN001
+    """Write obs[i] (14,) and the ground truth aux[i] of row i at its current step."""
+    t = S[i, S_K] * P[P_CFG + C_DT]
+    cr, sr = _reference(t, S, i, aux)
     for j in range(6):
-        aux[A_ETA + j] = row[S_X + j]
+        aux[i, A_ETA + j] = S[i, S_X + j]
     for j in range(3):
-        aux[A_TAU + j] = row[S_TAU + j]
-    o[0] = row[S_Y]
-    o[1] = row[S_Y + 1]
-    o[2] = row[S_YCS]
-    o[3] = row[S_YCS + 1]
-    o[4] = ref[0]
-    o[5] = ref[1]
-    o[6] = cr
-    o[7] = sr
+        aux[i, A_TAU + j] = S[i, S_TAU + j]
+    obs[i, 0] = S[i, S_Y]
+    obs[i, 1] = S[i, S_Y + 1]
+    obs[i, 2] = S[i, S_YCS]
+    obs[i, 3] = S[i, S_YCS + 1]
+    obs[i, 4] = aux[i, A_ETA_D]
+    obs[i, 5] = aux[i, A_ETA_D + 1]
+    obs[i, 6] = cr
+    obs[i, 7] = sr
     for j in range(6):
-        o[8 + j] = ref[3 + j]
-    ex = row[S_X] - ref[0]
-    ey = row[S_X + 1] - ref[1]
+        obs[i, 8 + j] = aux[i, A_ETA_D_DOT + j]
+    ex = S[i, S_X] - aux[i, A_ETA_D]
+    ey = S[i, S_X + 1] - aux[i, A_ETA_D + 1]
     dpos = math.sqrt(ex * ex + ey * ey)
-    dpsi = wrap_angle(row[S_X + 2] - ref[2])
+    dpsi = wrap_angle(S[i, S_X + 2] - aux[i, A_ETA_D + 2])
     qp = dpos / P[P_CFG + C_PSCALE]
     qh = dpsi / P[P_CFG + C_HSCALE]
     r_pos = 1.0 / (1.0 + qp * qp)
     r_head = 1.0 / (1.0 + qh * qh)
     r_thr = 1.0 - a_thr
-    aux[A_POS_ERR] = dpos
-    aux[A_HEAD_ERR] = dpsi
-    aux[A_R_POS] = r_pos
-    aux[A_R_HEAD] = r_head
-    aux[A_R_THR] = r_thr
-    aux[A_T] = t
-    aux[A_REW] = P[P_CFG + C_W0] * r_pos + P[P_CFG + C_W1] * r_head + P[P_CFG + C_W2] * r_thr
+    aux[i, A_POS_ERR] = dpos
+    aux[i, A_HEAD_ERR] = dpsi
+    aux[i, A_R_POS] = r_pos
+    aux[i, A_R_HEAD] = r_head
+    aux[i, A_R_THR] = r_thr
+    aux[i, A_T] = t
+    aux[i, A_REW] = P[P_CFG + C_W0] * r_pos + P[P_CFG + C_W1] * r_head + P[P_CFG + C_W2] * r_thr
     finite = True
     for j in range(6):
-        if not math.isfinite(row[S_X + j]):
+        if not math.isfinite(S[i, S_X + j]):
             finite = False
-    aux[A_TERM] = 1.0 if (dpos > P[P_CFG + C_WATCH] or not finite) else 0.0
+    aux[i, A_TERM] = 1.0 if (dpos > P[P_CFG + C_WATCH] or not finite) else 0.0
 
 
 @numba.njit(cache=True)
 def reset_kernel(rows, S, P, obs, aux):  # noqa: ANN001
     """Initial (forced) measurement and observation of freshly reset rows (thrust term = 1)."""
     for i in rows:
-        row = S[i]
-        _measure(row, P, True, math.cos(row[S_X + 2]), math.sin(row[S_X + 2]))
-        _observe(row, P, 0.0, obs[i], aux[i])
+        _measure(S, i, P, True, math.cos(S[i, S_X + 2]), math.sin(S[i, S_X + 2]))
+        _observe(S, i, P, 0.0, obs, aux)
 
 
 @numba.njit(cache=True)
-def _actuate(row, P, act, t, fcmd):  # noqa: ANN001
-    """Set the applied thrust ``row[S_TAU]`` from the action ``act``; returns mean(a^2) (clipped a)."""
+def _actuate_thrusters(S, i, P, actions, t, fcmd):  # noqa: ANN001
+    """Thruster-level actuation of row i (allocated or direct); returns mean(a^2) of the clipped action."""
     A = P[P_ACT:]
     mode = np.int64(A[PA_MODE])
     alpha = A[PA_ALPHA]
     rate = A[PA_RATE]
     dynamic = alpha < 1.0 or rate > 0.0
-    na = act.shape[0]
+    na = actions.shape[1]
     a_thr = 0.0
-    if mode == 0:
-        for j in range(3):
-            a = min(1.0, max(-1.0, np.float64(act[j])))
-            a_thr += a * a
-            cmd = a * P[P_TAUMAX + j]
-            if dynamic:
-                row[S_TAU + j] = first_order(row[S_TAU + j], cmd, alpha, rate * P[P_TAUMAX + j])
-            else:
-                row[S_TAU + j] = cmd
-        return a_thr / 3.0
     m = np.int64(A[PA_M])
     ok = A[PA_OK1 : PA_OK1 + m] if t >= A[PA_TFAIL] else A[PA_OK0 : PA_OK0 + m]
     fmax = A[PA_FMAX : PA_FMAX + m]
@@ -302,25 +294,25 @@ def _actuate(row, P, act, t, fcmd):  # noqa: ANN001
     if mode == 1:
         tc = np.empty(3)
         for j in range(3):
-            a = min(1.0, max(-1.0, np.float64(act[j])))
+            a = min(1.0, max(-1.0, np.float64(actions[i, j])))
             a_thr += a * a
             tc[j] = a * P[P_TAUMAX + j]
         allocate(tc, B, fmax, ok, fcmd)
     else:
         for j in range(m):
-            a = min(1.0, max(-1.0, np.float64(act[j])))
+            a = min(1.0, max(-1.0, np.float64(actions[i, j])))
             a_thr += a * a
             fcmd[j] = a * fmax[j] * ok[j]
     for j in range(m):
         if dynamic:
-            row[S_THR + j] = first_order(row[S_THR + j], fcmd[j], alpha, rate * fmax[j])
+            S[i, S_THR + j] = first_order(S[i, S_THR + j], fcmd[j], alpha, rate * fmax[j])
         else:
-            row[S_THR + j] = fcmd[j]
+            S[i, S_THR + j] = fcmd[j]
     for q in range(3):
         acc = 0.0
         for j in range(m):
-            acc += B[q * m + j] * row[S_THR + j]
-        row[S_TAU + q] = acc
+            acc += B[q * m + j] * S[i, S_THR + j]
+        S[i, S_TAU + q] = acc
     return a_thr / na
 
 
@@ -339,12 +331,13 @@ def step_kernel(actions, active, S, P, obs, aux):  # noqa: ANN001
                     return i
     dt = P[P_CFG + C_DT]
     sub = np.int64(P[P_CFG + C_SUB])
-    dyn = P[P_DYN:N_PARAMS]
+    mode = np.int64(P[P_ACT + PA_MODE])
+    alpha = P[P_ACT + PA_ALPHA]
+    rate = P[P_ACT + PA_RATE]
+    dynamic = alpha < 1.0 or rate > 0.0
     blk = P[P_DIST : P_DIST + D_DIM]
     dist_on = blk[D_ON] > 0.5
     wave_on = blk[disturbances.D_WAVE_GAIN] > 0.0 or blk[disturbances.D_WAVE_GAIN + 2] > 0.0
-    work = np.empty(2)
-    force = np.empty(3)
     noise = np.empty(3)
     dnoise = np.empty(6)
     dforce = np.empty(3)
@@ -353,39 +346,63 @@ def step_kernel(actions, active, S, P, obs, aux):  # noqa: ANN001
     for i in range(n):
         if not active[i]:
             continue
-        row = S[i]
-        ax = aux[i]
-        k = np.int64(row[S_K])
-        a_thr = _actuate(row, P, actions[i], k * dt, fcmd)
-        # process noise: body-frame force held over the step
-        for j in range(3):
-            force[j] = row[S_TAU + j]
-        key = np.uint64(row[S_KEY])
-        if row[S_SIG + 3] > 0.0 or row[S_SIG + 4] > 0.0 or row[S_SIG + 5] > 0.0:
-            normals(key, k, SLOT_PROCESS, noise)
+        k = np.int64(S[i, S_K])
+        # actuation: applied thrust S[i, S_TAU]
+        if mode == 0:
+            a_thr = 0.0
             for j in range(3):
-                force[j] += row[S_SIG + 3 + j] * noise[j]
+                a = min(1.0, max(-1.0, np.float64(actions[i, j])))
+                a_thr += a * a
+                cmd = a * P[P_TAUMAX + j]
+                if dynamic:
+                    S[i, S_TAU + j] = first_order(S[i, S_TAU + j], cmd, alpha, rate * P[P_TAUMAX + j])
+                else:
+                    S[i, S_TAU + j] = cmd
+            a_thr /= 3.0
+        else:
+            a_thr = _actuate_thrusters(S, i, P, actions, k * dt, fcmd)
+        f0 = S[i, S_TAU]
+        f1 = S[i, S_TAU + 1]
+        f2 = S[i, S_TAU + 2]
+        key = np.uint64(S[i, S_KEY])
+        # process noise: body-frame force held over the step
+        if S[i, S_SIG + 3] > 0.0 or S[i, S_SIG + 4] > 0.0 or S[i, S_SIG + 5] > 0.0:
+            normals(key, k, SLOT_PROCESS, noise)
+            f0 += S[i, S_SIG + 3] * noise[0]
+            f1 += S[i, S_SIG + 4] * noise[1]
+            f2 += S[i, S_SIG + 5] * noise[2]
         if dist_on:
             normals(key, k, SLOT_DIST, dnoise)
-            c = math.cos(row[S_X + 2])
-            s = math.sin(row[S_X + 2])
-            ds = row[S_DS : S_DS + DS_DIM]
-            disturbance_step(ds, blk, dnoise, c, s, row[S_X + 3], row[S_X + 4], dforce, cur)
-            for j in range(3):
-                force[j] += dforce[j]
+            c = math.cos(S[i, S_X + 2])
+            s = math.sin(S[i, S_X + 2])
+            ds = S[i, S_DS : S_DS + DS_DIM]
+            disturbance_step(ds, blk, dnoise, c, s, S[i, S_X + 3], S[i, S_X + 4], dforce, cur)
+            f0 += dforce[0]
+            f1 += dforce[1]
+            f2 += dforce[2]
             if wave_on:
                 normals(key, k, SLOT_WAVE, dnoise)
                 w0, w1, w2 = wave_step(ds, blk, dnoise)
-                row[S_WOFF] = w0
-                row[S_WOFF + 1] = w1
-                row[S_WOFF + 2] = w2
+                S[i, S_WOFF] = w0
+                S[i, S_WOFF + 1] = w1
+                S[i, S_WOFF + 2] = w2
+            vcx = cur[0]
+            vcy = cur[1]
         else:
-            cur[0] = row[S_CUR]
-            cur[1] = row[S_CUR + 1]
-        rk4_step(row[S_X : S_X + 6], force, cur, dyn, dt, sub, work)
-        row[S_K] = k + 1
-        _measure(row, P, False, work[0], work[1])
-        _observe(row, P, a_thr, obs[i], ax)
+            vcx = S[i, S_CUR]
+            vcy = S[i, S_CUR + 1]
+        X, Y, PSI, U, V, R, c1, s1 = rk4_scalar(
+            S[i, S_X], S[i, S_X + 1], S[i, S_X + 2], S[i, S_X + 3], S[i, S_X + 4], S[i, S_X + 5],
+            f0, f1, f2, vcx, vcy, P, dt, sub)
+        S[i, S_X] = X
+        S[i, S_X + 1] = Y
+        S[i, S_X + 2] = PSI
+        S[i, S_X + 3] = U
+        S[i, S_X + 4] = V
+        S[i, S_X + 5] = R
+        S[i, S_K] = k + 1
+        _measure(S, i, P, False, c1, s1)
+        _observe(S, i, P, a_thr, obs, aux)
     return -1
 
 

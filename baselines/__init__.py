@@ -1,0 +1,1 @@
+"""Baseline controllers for dp_gym (SB3-style policies)."""

@@ -1,0 +1,230 @@
+"""Extended reference policy: passive observer (waves + bias) + the paper's backstepping law with bias feedforward.
+
+Beyond Fossen & Grøvlen (1998), who note that "extensions to wave filtering and bias state estimation also must be
+made": the observer is the passive nonlinear observer of Fossen & Strand (1999) (:mod:`dp_gym.passive_observer`),
+and the control law is the paper's vectorial observer backstepping (28)-(50) (:mod:`baselines.backstepping`, the
+same design values as :class:`baselines.reference.ReferencePolicy`) with the estimated bias entering the model::
+
+    nu_dot = A1 eta + A2 nu + B tau + B J^T(y) b                  (7) + the bias of (FS-4)
+    phi_b  = phi (44) + J(y) B J^T(y) b_hat                        (44) with the bias term
+    tau    = -B^-1 J^T(y) (phi_b + C2 z2 + D2 z2 + z1)             (45)
+           = tau_paper - J^T(y) b_hat                              (feedforward cancellation of the bias)
+
+fed with the wave-filtered estimates ``eta_hat``, ``nu_hat`` of (FS-2), (FS-4) (Bis inside the law, SI outside, as
+in the reference policy). With ``b_hat -> b`` the closed loop is the paper's, so a constant current or wind force no
+longer leaves a position offset (the paper's law does: with no integral action its steady state needs ``z1 != 0``).
+
+Protocol: SB3's ``predict(obs, state=None, episode_start=None, deterministic=True)``, batched over N envs, the
+observer and reference-model state carried in ``state`` (N, 30)::
+
+    state[:, 0:15]   passive-observer state [xi_1, xi_2, eta_hat, b_hat, nu_hat] (see dp_gym.passive_observer) SI
+    state[:, 15:18]  the last call's measurement y = [x, y, psi]                 [m, m, rad] (psi continuous)
+    state[:, 18:21]  the force applied after the last call                       [N, N, N m]
+    state[:, 21:30]  reference-model state [eta_d, eta_d_dot, eta_d_ddot]        SI
+
+Rows where ``episode_start`` is True (all rows when ``state`` is None) restart from the observation: ``eta_hat = y``,
+``nu_hat = b_hat = xi = 0``, the reference model at rest at ``y``. One call follows the reference policy's timing:
+the observer is propagated ``t_{k-1} -> t_k`` with ``tau_{k-1}`` and the midpoint measurement held, the reference is
+the reference policy's (the limited 3rd-order model on set-points, the observed trajectory otherwise), and
+``a = clip(tau / tau_max, -1, 1)`` (or ``"scale"``, from the reference config).
+
+Observer tuning (:class:`dp_gym.passive_observer.PassiveObserverConfig`): the wave peak frequency ``w0`` is
+``2 pi / wave_period`` when the env has waves, otherwise the observer is a pure bias observer (no wave states).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+
+from baselines.reference import ReferenceConfig, ReferencePolicy, _env_attr, _measurement
+from baselines.reference_models import STATE_DIM as REF_DIM
+from baselines.reference_models import init_state
+from dp_gym.dynamics import rotation
+from dp_gym.observer import midpoint_measurement, unwrap_to
+from dp_gym.passive_observer import (
+    STATE_DIM as OBS_STATE_DIM,
+)
+from dp_gym.passive_observer import (
+    PassiveObserverConfig,
+    PassiveObserverGains,
+    initial_state,
+    observer_step,
+    passive_observer_gains,
+    split_state,
+    wave_estimate,
+    wave_frequency_from_env,
+)
+from dp_gym.vessel import Vessel
+
+OBS_DIM = 14
+X = slice(0, OBS_STATE_DIM)
+Y_PREV = slice(15, 18)
+TAU_PREV = slice(18, 21)
+REF = slice(21, 21 + REF_DIM)
+STATE_SIZE = 21 + REF_DIM
+
+
+class ExtendedReferencePolicy:
+    """Passive observer + backstepping with bias feedforward as an SB3-style policy (see module doc).
+
+    Args:
+        vessel: model used by the observer and the law (certainty equivalence).
+        tau_max: the env's thrust limits [N, N, N m].
+        dt: the env's control step [s].
+        reference_mode: ``"setpoint"`` or ``"trajectory"`` (the env's ``config.reference``).
+        config: :class:`baselines.reference.ReferenceConfig` for the law, reference model and saturation
+            (default: ``configs/reference_paper.toml``, the paper's design values).
+        observer: :class:`PassiveObserverConfig` (default: no wave filter; :meth:`from_env` sets ``w0``).
+        bias_feedforward: subtract ``J^T b_hat`` from the paper's tau (default True; False gives the paper's law
+            on the passive observer's estimates, for ablation).
+    """
+
+    def __init__(
+        self,
+        vessel: Vessel,
+        tau_max: np.ndarray,
+        dt: float,
+        reference_mode: str = "setpoint",
+        config: ReferenceConfig | None = None,
+        observer: PassiveObserverConfig | None = None,
+        bias_feedforward: bool = True,
+    ) -> None:
+        # the paper-literal policy supplies the law (45), its design check and the reference model
+        self.paper = ReferencePolicy(vessel, tau_max, dt, reference_mode, config)
+        self.config = self.paper.config
+        self.vessel = vessel
+        self.tau_max = self.paper.tau_max
+        self.dt = self.paper.dt
+        self.reference_mode = reference_mode
+        self.controller = self.paper.controller
+        self.reference = self.paper.reference
+        self.observer_config = observer or PassiveObserverConfig()
+        self.obs_gains: PassiveObserverGains = passive_observer_gains(vessel, self.observer_config, self.dt)
+        self.bias_feedforward = bool(bias_feedforward)
+        self.last_tau_command: np.ndarray | None = None  # (N, 3) unsaturated tau of the last call [N, N, N m]
+
+    @classmethod
+    def from_env(
+        cls,
+        env: Any,
+        vessel: Vessel | None = None,
+        config: ReferenceConfig | None = None,
+        observer: PassiveObserverConfig | None = None,
+        bias_feedforward: bool = True,
+    ) -> ExtendedReferencePolicy:
+        """Build from a dp_gym env (or a VecEnv): its vessel (unless given), dt, thrust limits, reference type and
+        wave peak frequency (``w0 = 2 pi / wave_period`` if ``wave_height > 0``; overrides ``observer.w0``)."""
+        env_vessel: Vessel = _env_attr(env, "vessel")
+        env_cfg = _env_attr(env, "config")
+        obs_cfg = dataclasses.replace(observer or PassiveObserverConfig(), w0=wave_frequency_from_env(env_cfg))
+        return cls(
+            vessel=vessel if vessel is not None else env_vessel,
+            tau_max=env_vessel.tau_max,
+            dt=float(_env_attr(env, "dt")),
+            reference_mode=str(env_cfg.reference),
+            config=config,
+            observer=obs_cfg,
+            bias_feedforward=bias_feedforward,
+        )
+
+    @property
+    def state_size(self) -> int:
+        return STATE_SIZE
+
+    def initial_state(self, obs: np.ndarray) -> np.ndarray:
+        """State (N, 30) for episodes starting at observation ``obs`` (N, >=14)."""
+        obs = np.atleast_2d(np.asarray(obs, dtype=np.float64))
+        y = _measurement(obs)
+        st = np.zeros((obs.shape[0], STATE_SIZE))
+        st[:, X] = initial_state(y)
+        st[:, Y_PREV] = y
+        st[:, REF] = init_state(y)
+        return st
+
+    @staticmethod
+    def estimate(state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(eta_hat [m, m, rad], nu_hat [m/s, m/s, rad/s])``, each (N, 3), from a policy state (N, 30)."""
+        eta_hat, nu_hat, _ = split_state(np.atleast_2d(state)[:, X])
+        return eta_hat, nu_hat
+
+    @staticmethod
+    def bias_estimate(state: np.ndarray) -> np.ndarray:
+        """Earth-frame bias estimate ``b_hat`` [N, N, N m] (N, 3) from a policy state."""
+        return split_state(np.atleast_2d(state)[:, X])[2]
+
+    @staticmethod
+    def wave_estimate(state: np.ndarray) -> np.ndarray:
+        """Estimated wave-frequency motion ``C_w xi_hat`` [m, m, rad] (N, 3) from a policy state."""
+        return wave_estimate(np.atleast_2d(state)[:, X])
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: np.ndarray | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Actions (N, 3) float32 in [-1, 1] (or (3,) for a single observation) and the next state (N, 30).
+
+        ``deterministic`` is accepted for SB3 compatibility; the policy is always deterministic.
+        """
+        del deterministic
+        obs_in = np.asarray(observation, dtype=np.float64)
+        single = obs_in.ndim == 1
+        obs = np.atleast_2d(obs_in)
+        if obs.ndim != 2 or obs.shape[1] < OBS_DIM:
+            raise ValueError(f"observation must have shape (N, >={OBS_DIM}) or (>={OBS_DIM},), got {obs_in.shape}")
+        n = obs.shape[0]
+        y = _measurement(obs)
+        if state is None:
+            st = self.initial_state(obs)
+        else:
+            st = np.array(state, dtype=np.float64).reshape(n, -1)
+            if st.shape != (n, STATE_SIZE):
+                raise ValueError(f"state must have shape ({n}, {STATE_SIZE}), got {np.shape(state)}")
+            start = np.zeros(n, dtype=bool) if episode_start is None else np.asarray(episode_start, bool).reshape(n)
+            # (FS-1)-(FS-5): t_{k-1} -> t_k with tau_{k-1} and the midpoint measurement held
+            st[:, X] = observer_step(
+                st[:, X], midpoint_measurement(st[:, Y_PREV], y), st[:, TAU_PREV], self.dt, self.obs_gains
+            )
+            if start.any():
+                st[start] = self.initial_state(obs[start])
+        eta_hat, nu_hat, b_hat = split_state(st[:, X])
+        y[:, 2] = unwrap_to(y[:, 2], eta_hat[:, 2])
+
+        # reference (as in ReferencePolicy)
+        r = np.empty((n, 3))
+        r[:, :2] = obs[:, 4:6]
+        r[:, 2] = np.arctan2(obs[:, 7], obs[:, 6])
+        if self.reference is None:
+            eta_d = r.copy()
+            eta_d[:, 2] = unwrap_to(r[:, 2], eta_hat[:, 2])
+            if self.reference_mode == "trajectory":
+                eta_d_dot, eta_d_ddot = obs[:, 8:11].copy(), obs[:, 11:14].copy()
+            else:
+                eta_d_dot, eta_d_ddot = np.zeros((n, 3)), np.zeros((n, 3))
+            ref_next = st[:, REF]
+        else:
+            eta_d, eta_d_dot, eta_d_ddot, ref_next = self.reference.step(st[:, REF], r)
+
+        tau_cmd = self.controller.tau(eta_hat, nu_hat, y, eta_d, eta_d_dot, eta_d_ddot)  # (45)
+        if self.bias_feedforward:
+            JT = np.swapaxes(rotation(y[:, 2]), -1, -2)
+            tau_cmd = tau_cmd - np.matmul(JT, b_hat[..., None])[..., 0]  # tau_paper - J^T(y) b_hat
+        self.last_tau_command = tau_cmd
+        a = tau_cmd / self.tau_max
+        if self.config.saturation == "scale":
+            a = a / np.maximum(1.0, np.abs(a).max(axis=1, keepdims=True))
+        a = np.clip(a, -1.0, 1.0).astype(np.float32)
+        new_state = np.empty_like(st)
+        new_state[:, X] = st[:, X]
+        new_state[:, Y_PREV] = y
+        new_state[:, TAU_PREV] = a.astype(np.float64) * self.tau_max
+        new_state[:, REF] = ref_next
+        return (a[0] if single else a), new_state
+
+
+__all__ = ["STATE_SIZE", "ExtendedReferencePolicy"]
