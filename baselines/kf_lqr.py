@@ -325,6 +325,14 @@ class KalmanLQRPolicy:
         actions = np.clip(u_sat, -1.0, 1.0).astype(np.float32)
         return (actions[0] if single else actions), new
 
+    estimate_lead = 1
+    """The state returned by ``predict(obs_k)`` holds the Kalman prior for t_{k+1} (benchmark protocol)."""
+
+    def estimate(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Prior ``(eta_hat [m, m, rad], nu_hat [m/s, m/s, rad/s])``, each (N, 3), from a policy state."""
+        st = np.atleast_2d(np.asarray(state, dtype=np.float64))
+        return st[:, 18:21].copy(), st[:, 21:24].copy()
+
     def velocity_estimate(self, state: np.ndarray) -> np.ndarray:
         """Body-frame velocity estimate ``nu_hat`` (N, 3) [m/s, m/s, rad/s] (prior) from a state."""
         return np.asarray(state)[:, 21:24].copy()

@@ -296,6 +296,15 @@ class ReferencePolicy:
     def state_size(self) -> int:
         return STATE_SIZE
 
+    estimate_lead = 0
+    """The state returned by ``predict(obs_k)`` holds the observer estimate at t_k (benchmark protocol)."""
+
+    @staticmethod
+    def estimate(state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(eta_hat [m, m, rad], nu_hat [m/s, m/s, rad/s])``, each (N, 3), from a policy state."""
+        st = np.atleast_2d(np.asarray(state, dtype=np.float64))
+        return st[:, 0:3].copy(), st[:, 3:6].copy()
+
     def initial_state(self, obs: np.ndarray) -> np.ndarray:
         """State (N, 21) for episodes starting at observation ``obs`` (N, >=14): ``eta_hat = y``, ``nu_hat = 0``,
         reference model at rest at ``y``."""

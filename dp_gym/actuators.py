@@ -69,7 +69,7 @@ def thrusters_for(vessel: Vessel) -> ThrusterConfig:
 
 
 @numba.njit(cache=True)
-def _solve3(A, b):  # noqa: ANN001
+def _solve3(A, b):
     """Solve a 3x3 system by Cramer's rule (A symmetric positive definite here)."""
     a, bb, c = A[0, 0], A[0, 1], A[0, 2]
     d, e, f = A[1, 0], A[1, 1], A[1, 2]
@@ -82,7 +82,7 @@ def _solve3(A, b):  # noqa: ANN001
 
 
 @numba.njit(cache=True)
-def allocate(tau, B, f_max, healthy, f_out):  # noqa: ANN001
+def allocate(tau, B, f_max, healthy, f_out):
     """Weighted pseudo-inverse allocation with saturation redistribution (see module docstring).
 
     ``tau`` (3,) command [N, N, N m]; ``B`` (3 m,) the configuration matrix, row-major; ``f_max``
@@ -149,7 +149,7 @@ def allocate_np(tau: np.ndarray, cfg: ThrusterConfig, failed: tuple[int, ...] = 
 
 
 @numba.njit(cache=True, inline="always")
-def first_order(f, f_cmd, alpha, max_step):  # noqa: ANN001, ANN201
+def first_order(f, f_cmd, alpha, max_step):
     """One exact step of ``f_dot = (f_cmd - f)/T`` (``alpha = 1 - exp(-dt/T)``), rate-limited."""
     df = alpha * (f_cmd - f)
     if max_step > 0.0:

@@ -109,7 +109,7 @@ def wave_filter_discrete(w0: float, lam: float, dt: float) -> tuple[np.ndarray, 
     return Phi, L
 
 
-def resolve(cfg) -> DisturbanceSettings:  # noqa: ANN001 - DPEnvConfig (import cycle)
+def resolve(cfg) -> DisturbanceSettings:
     """Pack the disturbance block for the kernel from a config."""
     v = cfg.vessel
     dt = cfg.dt
@@ -179,7 +179,7 @@ def wave_stationary_factor(blk: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def disturbance_step(ds, blk, n, c, s, u, v, out_force, out_current):  # noqa: ANN001
+def disturbance_step(ds, blk, n, c, s, u, v, out_force, out_current):
     """Body-frame disturbance force and earth-frame current for the coming step; advance the state.
 
     ``ds`` (DS_DIM,) per-env state, ``blk`` (D_DIM,) parameters, ``n`` (>= 9,) standard normals,
@@ -226,7 +226,7 @@ def disturbance_step(ds, blk, n, c, s, u, v, out_force, out_current):  # noqa: A
 
 
 @numba.njit(cache=True)
-def wave_step(ds, blk, n):  # noqa: ANN001
+def wave_step(ds, blk, n):
     """Advance the three wave filters with standard normals ``n`` (6,); return the WF offsets (3)."""
     p00 = blk[D_WAVE_PHI]
     p01 = blk[D_WAVE_PHI + 1]

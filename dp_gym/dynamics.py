@@ -49,7 +49,7 @@ def wrap_angle(a: float) -> float:
 
 
 @numba.njit(cache=True, inline="always")
-def rotate(c: float, s: float, d: float):  # noqa: ANN201
+def rotate(c: float, s: float, d: float):
     """(cos(psi + d), sin(psi + d)) from (cos psi, sin psi) [-]; a Taylor series for |d| <= 0.02 rad.
 
     The truncation error is below d^10/10! < 1e-23 there, i.e. exact in float64; larger angles
@@ -66,7 +66,7 @@ def rotate(c: float, s: float, d: float):  # noqa: ANN201
 
 
 @numba.njit(cache=True, inline="always")
-def derivative_scalar(x, y, psi, u, v, r, c, s, t0, t1, t2, vcx, vcy, params):  # noqa: ANN001, ANN201
+def derivative_scalar(x, y, psi, u, v, r, c, s, t0, t1, t2, vcx, vcy, params):
     """(1)-(3) on scalars: returns ``x_dot`` as a 6-tuple; ``c, s`` = cos, sin of ``psi``.
 
     ``t0..t2`` body-frame force [N, N, N m]; ``vcx, vcy`` earth-fixed current [m/s].
@@ -91,7 +91,7 @@ def derivative_scalar(x, y, psi, u, v, r, c, s, t0, t1, t2, vcx, vcy, params):  
 
 
 @numba.njit(cache=True)
-def derivative_cs(x, c, s, tau, current, params, out):  # noqa: ANN001 - numba signature
+def derivative_cs(x, c, s, tau, current, params, out):
     """:func:`derivative` with ``c = cos(psi)``, ``s = sin(psi)`` supplied by the caller."""
     d = derivative_scalar(x[0], x[1], x[2], x[3], x[4], x[5], c, s, tau[0], tau[1], tau[2], current[0], current[1],
                           params)
@@ -100,7 +100,7 @@ def derivative_cs(x, c, s, tau, current, params, out):  # noqa: ANN001 - numba s
 
 
 @numba.njit(cache=True)
-def derivative(x, tau, current, params, out):  # noqa: ANN001 - numba signature
+def derivative(x, tau, current, params, out):
     """Write ``x_dot`` for state ``x`` (6,), body force ``tau`` (3,) and current (2,) into ``out`` (6,).
 
     ``current`` is the earth-fixed current velocity [Vc_x, Vc_y] [m/s]. Implements (1)-(3).
@@ -115,7 +115,7 @@ def rotation(psi: float | np.ndarray) -> np.ndarray:
     """Yaw rotation matrix J(psi) (3); batched over the shape of ``psi`` -> (..., 3, 3)."""
     psi = np.asarray(psi, dtype=np.float64)
     c, s = np.cos(psi), np.sin(psi)
-    J = np.zeros(psi.shape + (3, 3))
+    J = np.zeros((*psi.shape, 3, 3))
     J[..., 0, 0] = c
     J[..., 0, 1] = -s
     J[..., 1, 0] = s

@@ -39,7 +39,7 @@ _INV53 = 1.0 / 9007199254740992.0  # 2^-53
 
 
 @numba.njit(cache=True, inline="always")
-def _splitmix(key, i):  # noqa: ANN001
+def _splitmix(key, i):
     z = key + (i + np.uint64(1)) * _GOLDEN
     z = (z ^ (z >> _S30)) * _M1
     z = (z ^ (z >> _S27)) * _M2
@@ -47,13 +47,13 @@ def _splitmix(key, i):  # noqa: ANN001
 
 
 @numba.njit(cache=True, inline="always")
-def uniform(key, i):  # noqa: ANN001
+def uniform(key, i):
     """Uniform number in (0, 1) for draw ``i`` of stream ``key`` (53-bit resolution)."""
     return ((_splitmix(key, np.uint64(i)) >> _S11) + 0.5) * _INV53
 
 
 @numba.njit(cache=True, inline="always")
-def normal_pair(key, i):  # noqa: ANN001
+def normal_pair(key, i):
     """Standard normal numbers for draws ``i`` and ``i + 1`` (``i`` even), by Marsaglia's polar method.
 
     Attempt ``j`` uses the uniforms at addresses ``64 i + 2 j`` and ``64 i + 2 j + 1``, so the
@@ -71,7 +71,7 @@ def normal_pair(key, i):  # noqa: ANN001
 
 
 @numba.njit(cache=True)
-def normals(key, k, slot, out):  # noqa: ANN001
+def normals(key, k, slot, out):
     """Fill ``out`` (n,) with the normals of time index ``k`` from ``slot`` on (``slot`` even)."""
     base = np.int64(SLOTS_PER_STEP * k + slot)
     n = out.shape[0]

@@ -18,7 +18,7 @@ from dp_gym.vessel import Vessel
 
 
 @numba.njit(cache=True, inline="always")
-def rk4_scalar(X, Y, PSI, U, V, R, t0, t1, t2, vcx, vcy, params, dt, substeps):  # noqa: ANN001, ANN201
+def rk4_scalar(X, Y, PSI, U, V, R, t0, t1, t2, vcx, vcy, params, dt, substeps):
     """``substeps`` classical RK4 steps over ``dt`` [s] on scalars; returns the new state and
     (cos, sin) of the new heading as an 8-tuple.
 
@@ -58,7 +58,7 @@ def rk4_scalar(X, Y, PSI, U, V, R, t0, t1, t2, vcx, vcy, params, dt, substeps): 
 
 
 @numba.njit(cache=True)
-def rk4_step(x, tau, current, params, dt, substeps, work):  # noqa: ANN001
+def rk4_step(x, tau, current, params, dt, substeps, work):
     """Advance ``x`` (6,) in place by ``dt`` [s] with ``substeps`` RK4 steps (see :func:`rk4_scalar`).
 
     ``work`` (>= 2 entries) receives (cos, sin) of the new heading.

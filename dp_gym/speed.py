@@ -121,7 +121,7 @@ def run(quick: bool = False, closed_loop_policy: str = "baselines.reference:Refe
     res.update(n_vec=n_vec, dp_vec_sps=vec, cartpole_vec_sps=cp, vec_ratio_cartpole=vec / cp)
     try:
         res["closed_loop_sps"] = _closed_loop_rate(n_vec, secs, closed_loop_policy)
-    except Exception as exc:  # noqa: BLE001 - report, do not hide
+    except Exception as exc:
         res["closed_loop_error"] = f"{type(exc).__name__}: {exc}"
     scaling = {}
     Ns = [1, 16, 256, 4096, 65536] + ([] if quick else [1 << 20])
@@ -142,11 +142,12 @@ def run(quick: bool = False, closed_loop_policy: str = "baselines.reference:Refe
 
 def _print(r: dict[str, Any]) -> None:
     rows = [
-        ("single env (gym.make) vs Pendulum-v1", f"{r['dp_single_sps']:,.0f} steps/s = {r['single_ratio_pendulum']:.2f}x "
+        ("single env (gym.make) vs Pendulum-v1",
+         f"{r['dp_single_sps']:,.0f} steps/s = {r['single_ratio_pendulum']:.2f}x "
          f"(Pendulum {r['pendulum_sps']:,.0f}, CartPole {r['cartpole_sps']:,.0f})", ">= 6x"),
         (f"native vector env, N={r['n_vec']}, 1 thread", f"{r['dp_vec_sps'] / 1e6:.2f} M steps/s", ">= 10 M"),
-        ("  vs CartPoleVectorEnv, same N", f"{r['vec_ratio_cartpole']:.2f}x (CartPole {r['cartpole_vec_sps'] / 1e6:.2f} M)",
-         ">= 0.6x"),
+        ("  vs CartPoleVectorEnv, same N",
+         f"{r['vec_ratio_cartpole']:.2f}x (CartPole {r['cartpole_vec_sps'] / 1e6:.2f} M)", ">= 0.6x"),
         ("closed loop (vector env + batched reference)",
          f"{r['closed_loop_sps'] / 1e6:.2f} M steps/s" if "closed_loop_sps" in r else r.get("closed_loop_error", "-"),
          ">= 5 M"),

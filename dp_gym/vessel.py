@@ -324,7 +324,7 @@ class Vessel:
         )
 
 
-def _rebuild_vessel(name, L, mass, M, D, K, tau_max, description, g) -> Vessel:  # noqa: ANN001
+def _rebuild_vessel(name, L, mass, M, D, K, tau_max, description, g) -> Vessel:
     return Vessel(name, L, mass, M, D, K, tau_max, description, g)
 
 

@@ -10,7 +10,14 @@ import numpy as np
 import pytest
 
 from dp_gym.benchmark import cli, report, runner
-from dp_gym.benchmark.scenarios import SUPPLY_SK, Scenario, get_scenario, register_scenario, select_scenarios
+from dp_gym.benchmark.scenarios import (
+    SUPPLY_SK,
+    TERMINATION_RADIUS,
+    Scenario,
+    get_scenario,
+    register_scenario,
+    select_scenarios,
+)
 
 QUIET = {  # a still vessel exactly at its set-point, no noise at all
     "init_position_range": 0.0,
@@ -327,7 +334,7 @@ def test_builtin_suite_scenarios_build_and_reset() -> None:
         env = scn.make_env()
         _, info = env.reset(seed=scn.eval_seeds[0], options=scn.reset_options)
         assert info["t"] == 0.0 and np.all(np.isfinite(info["eta"]))
-        assert env.unwrapped.config.watch_radius == 500.0  # episodes run their full length
+        assert env.unwrapped.config.watch_radius == TERMINATION_RADIUS  # episodes run their full length
         env.close()
         d = scn.to_dict()
         assert d["n_steps"] == round(scn.duration / 0.1) and d["env_config"]["watch_radius"] == 500.0

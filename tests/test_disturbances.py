@@ -7,8 +7,7 @@ import pytest
 
 from dp_gym import disturbances as dist
 from dp_gym.actuators import allocate_np, supply_thrusters
-from dp_gym.envs import DPEnv
-from dp_gym.envs import core
+from dp_gym.envs import DPEnv, core
 
 QUIET = {"position_std": 0.0, "heading_std": 0.0, "process_noise": 0.0}
 
@@ -85,7 +84,7 @@ def test_wind_gust_statistics():
 @pytest.mark.parametrize("Hs, Tp", [(2.5, 8.0), (5.0, 11.0)])
 def test_wave_motion_std_and_spectral_peak(Hs, Tp):
     env = DPEnv(wave_height=Hs, wave_period=Tp, watch_radius=1e4, **QUIET)
-    S, infos = run_states(env, 2**16)
+    S, _ = run_states(env, 2**16)
     w = S[:, core.S_WOFF : core.S_WOFF + 3]
     sig = np.array([dist.WAVE_POSITION_STD_PER_HS, dist.WAVE_POSITION_STD_PER_HS, dist.WAVE_HEADING_STD_PER_HS]) * Hs
     np.testing.assert_allclose(w.std(axis=0), sig, rtol=0.12)

@@ -111,7 +111,7 @@ def test_sensor_noise_statistics_and_truth_untouched():
     env.reset(seed=1)
     errs = []
     for _ in range(4000):
-        obs, _, te, tr, info = env.step(np.zeros(3, dtype=np.float32))
+        obs, *_, info = env.step(np.zeros(3, dtype=np.float32))
         errs.append([obs[0] - info["eta"][0], obs[1] - info["eta"][1],
                      dp_gym.dynamics.wrap_angle(math.atan2(obs[3], obs[2]) - info["eta"][2])])
     e = np.array(errs)
@@ -222,7 +222,7 @@ def test_reward_is_bounded_and_its_terms_are_reported():
     w = env.config.reward_weights
     rng = np.random.default_rng(0)
     for _ in range(300):
-        _, r, te, tr, info = env.step(rng.uniform(-1, 1, 3).astype(np.float32))
+        _, r, te, _, info = env.step(rng.uniform(-1, 1, 3).astype(np.float32))
         terms = (info["reward_position"], info["reward_heading"], info["reward_thrust"])
         assert all(0.0 <= t <= 1.0 for t in terms)
         assert r == pytest.approx(sum(wi * ti for wi, ti in zip(w, terms, strict=True)))
@@ -235,7 +235,7 @@ def test_drift_off_terminates_and_time_limit_truncates():
     env.reset(seed=0, options={"setpoint": [0, 0, 0], "eta": [0, 0, 0], "nu": [0, 0, 0]})
     terminated = False
     for _ in range(3000):
-        _, _, terminated, truncated, info = env.step(np.array([1.0, 0.0, 0.0], dtype=np.float32))
+        _, _, terminated, _, info = env.step(np.array([1.0, 0.0, 0.0], dtype=np.float32))
         if terminated:
             break
     assert terminated and info["position_error"] > env.unwrapped.config.watch_radius

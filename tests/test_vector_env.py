@@ -25,8 +25,8 @@ def test_native_equals_sync_vector_env_with_autoreset(env_id):
     kw = {"max_episode_steps": 150, "watch_radius": 12.0}
     native = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kw)
     sync = gym.make_vec(env_id, num_envs=n, vectorization_mode="sync", **kw)
-    o1, i1 = native.reset(seed=11)
-    o2, i2 = sync.reset(seed=11)
+    o1, _ = native.reset(seed=11)
+    o2, _ = sync.reset(seed=11)
     np.testing.assert_allclose(o1, o2, rtol=0, atol=1e-10)
     rng = np.random.default_rng(0)
     ended = 0

@@ -39,7 +39,7 @@ from dp_gym.benchmark.runner import (
 from dp_gym.benchmark.scenarios import SCENARIOS, get_scenario, select_scenarios
 from dp_gym.benchmark.stats import CostWeights
 
-DEFAULT_POLICIES: tuple[str, ...] = ("reference", "zero", "pid", "kf_lqr")
+DEFAULT_POLICIES: tuple[str, ...] = ("reference", "zero", "pid", "kf_lqr", "extended")
 DEFAULT_SEEDS = 10
 CONFIG_FILE = "config.json"
 

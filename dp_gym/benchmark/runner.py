@@ -9,9 +9,10 @@ Policies are named by a *spec* string:
   resolved as ``loader(ARG, env, **kwargs)`` — the hook for learned policies.
 
 Each policy implements SB3's ``predict(obs, state, episode_start, deterministic) -> (actions, state)``
-(``docs/design.md``). A policy may also expose ``estimate(state) -> (eta_hat (N, 3), nu_hat (N, 3))``; the
-state returned by ``predict(obs_k)`` is the one carried into the next call, so its estimate is compared with the
-true state at ``t_{k+1}`` (the time of the observation it will be used with).
+(``docs/design.md``). A policy may also expose ``estimate(state) -> (eta_hat (N, 3), nu_hat (N, 3))`` for the
+state returned by ``predict(obs_k)``, and an integer attribute ``estimate_lead`` (default 0): the estimate is
+compared with the true state at ``t_{k + estimate_lead}`` (0: a filtered estimate at the time of the observation,
+as the paper's observer keeps; 1: a one-step prediction, as a Kalman filter's prior).
 
 Execution: the seeds of one (scenario, policy) pair run as one batch in the scenario's vector env (one
 ``predict`` call per step for the whole batch); sub-env ``i`` is seeded with its own seed, so each episode is
@@ -21,7 +22,7 @@ metrics of :mod:`dp_gym.benchmark.metrics` are computed from it.
 
 Failures never stop a suite: a policy that cannot be built, raises in ``predict`` or returns a malformed
 action fails the episode(s) (a raising batch is re-run seed by seed to isolate the culprit); a non-finite
-action fails that episode at that step; a termination (the vessel beyond the 500 m divergence radius or a
+action fails that episode at that step; a termination (the vessel beyond the 10 km divergence radius or a
 non-finite state) fails it too. A failed row has ``status != "ok"``, an ``error`` text and NaN metrics.
 
 :func:`run_suite` spreads batches over a ``ProcessPoolExecutor`` and appends every finished row to
@@ -60,6 +61,7 @@ POLICY_ALIASES: dict[str, str] = {
     "pid": "baselines.pid:PIDPolicy",
     "kf_lqr": "baselines.kf_lqr:KalmanLQRPolicy",
     "reference": "baselines.reference:ReferencePolicy",
+    "extended": "baselines.extended:ExtendedReferencePolicy",
 }
 """Short names of the classical policies (``alias -> "module:Class"``)."""
 
@@ -338,6 +340,9 @@ def _run_vectorized(
         rec = {k: np.full((T, n, 3), np.nan) for k in ("eta", "nu", "tau", "eta_d")}
         estimate = getattr(policy, "estimate", None)
         has_est = callable(estimate)
+        lead = int(getattr(policy, "estimate_lead", 0))
+        if lead not in (0, 1):
+            raise ValueError(f"estimate_lead must be 0 or 1, got {lead}")
         eta_hat = np.full((T, n, 3), np.nan) if has_est else None
         nu_hat = np.full((T, n, 3), np.nan) if has_est else None
 
@@ -364,10 +369,10 @@ def _run_vectorized(
                         actions = actions.reshape(n, 3)
                     else:
                         raise ValueError(f"predict returned actions of shape {actions.shape}, expected ({n}, 3)")
-                if has_est:  # the returned state carries the estimate for the next sample, t_{k+1}
+                if has_est:  # the returned state estimates x(t_{k + lead})
                     eh, nh = estimate(state)  # type: ignore[misc]
-                    eta_hat[k + 1] = np.asarray(eh, dtype=np.float64).reshape(n, 3)  # type: ignore[index]
-                    nu_hat[k + 1] = np.asarray(nh, dtype=np.float64).reshape(n, 3)  # type: ignore[index]
+                    eta_hat[k + lead] = np.asarray(eh, dtype=np.float64).reshape(n, 3)  # type: ignore[index]
+                    nu_hat[k + lead] = np.asarray(nh, dtype=np.float64).reshape(n, 3)  # type: ignore[index]
             except Exception as exc:
                 raise PolicyError(f"predict raised at t = {k * scn.dt:g} s: {type(exc).__name__}: {exc}") from exc
             episode_start = not_start
@@ -408,7 +413,7 @@ def _run_vectorized(
             ep["nu_hat"] = nu_hat[sl, i]  # type: ignore[index]
         if status[i] == "ok":
             try:
-                m = _metrics_of(ep, tau_max, mk, has_est)
+                m = _metrics_of(ep, tau_max, mk, has_est, lead)
             except Exception as exc:  # malformed recording: report, do not crash the suite
                 row["status"], row["error"] = "metric_error", f"{type(exc).__name__}: {exc}"
                 m = _nan_metrics(has_est, mk.get("drift_window") is not None)
@@ -431,13 +436,16 @@ def _run_vectorized(
     return rows
 
 
-def _metrics_of(ep: Mapping[str, np.ndarray], tau_max: np.ndarray, mk: Mapping[str, Any], has_est: bool) -> dict:
+def _metrics_of(
+    ep: Mapping[str, np.ndarray], tau_max: np.ndarray, mk: Mapping[str, Any], has_est: bool, lead: int = 0
+) -> dict:
     t = ep["t"]
     kwargs = dict(mk)
     out = M.episode_metrics(t, ep["eta"], ep["eta_d"], ep["tau"], tau_max, nu=ep["nu"], **kwargs)
     if has_est and t.size >= 3:
-        # estimates exist for samples 1 .. n (the state returned by predict(obs_k) estimates x(t_{k+1}))
-        est = M.estimation_errors(t[1:], ep["eta"][1:], ep["nu"][1:], ep["eta_hat"][1:], ep["nu_hat"][1:])
+        # estimates exist for samples lead .. n - 1 + lead (predict(obs_k) estimates x(t_{k + lead}))
+        sl = slice(1, None) if lead == 1 else slice(0, -1)
+        est = M.estimation_errors(t[sl], ep["eta"][sl], ep["nu"][sl], ep["eta_hat"][sl], ep["nu_hat"][sl])
         out.update(est)
     return out
 

@@ -14,7 +14,7 @@ Adding a scenario is one call (e.g. when the disturbance models land)::
     ))
 
 Termination: the envs end an episode when the vessel leaves their ``watch_radius``. The benchmark sets that
-radius to :data:`TERMINATION_RADIUS` (500 m) so every episode runs its full duration (a termination then means
+radius to :data:`TERMINATION_RADIUS` (10 km) so every episode runs its full duration (a termination then means
 divergence and the episode is reported as failed); the DP watch circle used by the *metric*
 ``watch_fraction`` is ``metric_kwargs["watch_radius"]``.
 """
@@ -32,7 +32,7 @@ SUPPLY_SK = "dp_gym/SupplyStationKeeping-v0"
 SUPPLY_TRACKING = "dp_gym/SupplyTracking-v0"
 TANKER = "dp_gym/TankerMooring-v0"
 
-TERMINATION_RADIUS = 500.0
+TERMINATION_RADIUS = 10_000.0
 """Env ``watch_radius`` [m] used by every benchmark episode (termination = divergence)."""
 
 EVAL_SEED_BASE = 1_000_000
@@ -393,6 +393,66 @@ register_scenario(Scenario(
     description=(
         "A 50 m set-point jump with a 90 deg heading change at t = 10 s, far beyond what the thrusters can follow "
         "as a step: tests saturation handling (settling band 2 m / 3 deg)."
+    ),
+))
+
+# --- disturbances (the disturbance issue): the disturbed ids, each at a constant set-point ---------------
+register_scenario(Scenario(
+    name="current",
+    env_id="dp_gym/SupplyCurrent-v0",
+    duration=600.0,
+    tags=("station-keeping", "disturbance", "current", "supply"),
+    reset_options={"setpoint": (0.0, 0.0, 0.0)},
+    metric_kwargs={"watch_radius": 3.0},
+    description=(
+        "Station keeping in a 0.5 m/s current towards the north-east (slow Gauss-Markov variation: 0.05 m/s, "
+        "5 deg, T = 600 s); 1 s thrust dynamics. A law without integral action or bias estimation keeps an offset."
+    ),
+))
+
+register_scenario(Scenario(
+    name="current_wind",
+    env_id="dp_gym/SupplyCurrentWind-v0",
+    duration=600.0,
+    tags=("station-keeping", "disturbance", "current", "wind", "supply"),
+    reset_options={"setpoint": (0.0, 0.0, 0.0)},
+    metric_kwargs={"watch_radius": 3.0},
+    description="As current, plus a 12 m/s wind (towards 60 deg) with 1.5 m/s gusts (T = 30 s).",
+))
+
+register_scenario(Scenario(
+    name="moderate_sea",
+    env_id="dp_gym/SupplyModerateSea-v0",
+    duration=600.0,
+    tags=("station-keeping", "disturbance", "waves", "supply"),
+    reset_options={"setpoint": (0.0, 0.0, 0.0)},
+    metric_kwargs={"watch_radius": 5.0},
+    description=(
+        "Moderate sea (Hs 2.5 m, Tp 8 s): wave-frequency motion on the position reference, current, wind and a "
+        "slowly varying drift bias (mean 5 % of the limits)."
+    ),
+))
+
+register_scenario(Scenario(
+    name="rough_sea",
+    env_id="dp_gym/SupplyRoughSea-v0",
+    duration=600.0,
+    tags=("station-keeping", "disturbance", "waves", "supply"),
+    reset_options={"setpoint": (0.0, 0.0, 0.0)},
+    metric_kwargs={"watch_radius": 5.0},
+    description="Rough sea (Hs 5 m, Tp 11 s), 18 m/s wind with 3 m/s gusts, drift bias 8 % of the limits.",
+))
+
+register_scenario(Scenario(
+    name="thruster_failure",
+    env_id="dp_gym/SupplyThrusterFailure-v0",
+    duration=300.0,
+    tags=("station-keeping", "disturbance", "actuators", "supply"),
+    reset_options={"setpoint": (0.0, 0.0, 0.0)},
+    metric_kwargs={"watch_radius": 3.0},
+    description=(
+        "Thruster-level allocation in a 0.5 m/s current; the forward tunnel thruster and the port main propeller "
+        "fail at t = 60 s (the allocation redistributes over the remaining four)."
     ),
 ))
 

@@ -166,7 +166,7 @@ def action_dim(cfg: DPEnvConfig) -> int:
 
 
 @numba.njit(cache=True, inline="always")
-def _reference(t, S, i, aux):  # noqa: ANN001
+def _reference(t, S, i, aux):
     """Reference of row i at time t: set-point schedule plus a * (1 - cos(w t)) per DOF.
 
     Writes (eta_r, eta_r_dot, eta_r_ddot) to aux[i, A_ETA_D:A_ETA_D + 9]; returns (cos, sin) psi_r.
@@ -197,7 +197,7 @@ def _reference(t, S, i, aux):  # noqa: ANN001
 
 
 @numba.njit(cache=True, inline="always")
-def _measure(S, i, P, force, c, s):  # noqa: ANN001
+def _measure(S, i, P, force, c, s):
     """Update the held measurement of row i at its step index (a fix when due, or when ``force``).
 
     ``c, s`` are cos/sin of the true heading, used to form cos/sin of the measured heading.
@@ -228,7 +228,7 @@ def _measure(S, i, P, force, c, s):  # noqa: ANN001
 
 
 @numba.njit(cache=True, inline="always")
-def _observe(S, i, P, a_thr, obs, aux):  # noqa: ANN001
+def _observe(S, i, P, a_thr, obs, aux):
     """Write obs[i] (14,) and the ground truth aux[i] of row i at its current step."""
     t = S[i, S_K] * P[P_CFG + C_DT]
     cr, sr = _reference(t, S, i, aux)
@@ -270,7 +270,7 @@ def _observe(S, i, P, a_thr, obs, aux):  # noqa: ANN001
 
 
 @numba.njit(cache=True)
-def reset_kernel(rows, S, P, obs, aux):  # noqa: ANN001
+def reset_kernel(rows, S, P, obs, aux):
     """Initial (forced) measurement and observation of freshly reset rows (thrust term = 1)."""
     for i in rows:
         _measure(S, i, P, True, math.cos(S[i, S_X + 2]), math.sin(S[i, S_X + 2]))
@@ -278,7 +278,7 @@ def reset_kernel(rows, S, P, obs, aux):  # noqa: ANN001
 
 
 @numba.njit(cache=True)
-def _actuate_thrusters(S, i, P, actions, t, fcmd):  # noqa: ANN001
+def _actuate_thrusters(S, i, P, actions, t, fcmd):
     """Thruster-level actuation of row i (allocated or direct); returns mean(a^2) of the clipped action."""
     A = P[P_ACT:]
     mode = np.int64(A[PA_MODE])
@@ -317,7 +317,7 @@ def _actuate_thrusters(S, i, P, actions, t, fcmd):  # noqa: ANN001
 
 
 @numba.njit(cache=True)
-def step_kernel(actions, active, S, P, obs, aux):  # noqa: ANN001
+def step_kernel(actions, active, S, P, obs, aux):
     """Advance every row with ``active[i]`` by one control step. Returns -1, or the first bad row.
 
     Nothing is written when any active row's action is not finite.

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -17,7 +17,7 @@ _ROW0 = np.zeros(1, dtype=np.int64)
 
 # observation bounds (finite, generous): positions [m], cos/sin, rates, accelerations
 OBS_HIGH = np.array(
-    [1e4, 1e4, 1.0, 1.0, 1e4, 1e4, 1.0, 1.0, 20.0, 20.0, 2.0, 10.0, 10.0, 1.0], dtype=np.float32
+    [1e5, 1e5, 1.0, 1.0, 1e5, 1e5, 1.0, 1.0, 20.0, 20.0, 2.0, 10.0, 10.0, 1.0], dtype=np.float32
 )
 
 
@@ -100,7 +100,11 @@ class DPEnv(gym.Env[np.ndarray, np.ndarray]):
     **Versions**: v0 — initial release.
     """
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10, "autoreset_mode": None}
+    metadata: ClassVar[dict[str, Any]] = {
+        "render_modes": ["human", "rgb_array"],
+        "render_fps": 10,
+        "autoreset_mode": None,
+    }
 
     def __init__(
         self, config: DPEnvConfig | Mapping[str, Any] | None = None, render_mode: str | None = None, **overrides: Any
