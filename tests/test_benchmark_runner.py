@@ -337,7 +337,7 @@ def test_builtin_suite_scenarios_build_and_reset() -> None:
         assert env.unwrapped.config.watch_radius == TERMINATION_RADIUS  # episodes run their full length
         env.close()
         d = scn.to_dict()
-        assert d["n_steps"] == round(scn.duration / 0.1) and d["env_config"]["watch_radius"] == 500.0
+        assert d["n_steps"] == round(scn.duration / 0.1) and d["env_config"]["watch_radius"] == TERMINATION_RADIUS
     outage = get_scenario("dgps_outage").resolved_metric_kwargs()
     assert outage["drift_window"] == (60.0, 90.0)
     assert get_scenario("calm_station_keeping").resolved_metric_kwargs()["drift_window"] == "episode"
