@@ -6,6 +6,7 @@ Figures (targets from the project's issues):
 * native vector env at N envs on one thread, env-steps/s (target >= 10M at N >= 16384) and vs
   Gymnasium's own ``CartPoleVectorEnv`` at the same N (target >= 0.6x);
 * closed loop: native vector env + the batched reference controller (target >= 5M steps/s);
+* SB3 PPO training fps on the env (native SB3 adapter) vs on a null env with the same spaces (>= 95 %);
 * memory per env and how time per env-step scales with N.
 
 Compile time of the numba kernels is measured separately (first call) and excluded.
@@ -19,6 +20,7 @@ import json
 import os
 import sys
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -82,7 +84,9 @@ def _closed_loop_rate(n_envs: int, min_seconds: float, policy_path: str) -> floa
     policy_cls = getattr(importlib.import_module(mod), cls)
     venv = DPVectorEnv(num_envs=n_envs, with_info=False, max_episode_steps=3000)
     obs, _ = venv.reset(seed=0)
-    policy = policy_cls.from_env(venv)
+    with warnings.catch_warnings():  # the paper's design warns that its own Q1 condition fails
+        warnings.simplefilter("ignore")
+        policy = policy_cls.from_env(venv)
     state = None
     start = np.ones(n_envs, dtype=bool)
     actions, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
@@ -94,6 +98,45 @@ def _closed_loop_rate(n_envs: int, min_seconds: float, policy_path: str) -> floa
         actions, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
         steps += 1
     return steps * n_envs / (time.perf_counter() - t0)
+
+
+class _NullEnv(gym.Env):
+    """Same spaces as the DP env, no dynamics: the PPO fps baseline."""
+
+    def __init__(self) -> None:
+        from dp_gym.envs.dp_env import action_space, observation_space
+
+        self.observation_space = observation_space()
+        self.action_space = action_space()
+        self._t = 0
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        self._t = 0
+        return np.zeros(14, dtype=np.float32), {}
+
+    def step(self, action: np.ndarray):
+        self._t += 1
+        return np.zeros(14, dtype=np.float32), 0.0, False, self._t >= 3000, {}
+
+
+def _ppo_fps(n_envs: int, total: int) -> tuple[float, float]:
+    """SB3 PPO training fps on the DP env (native adapter) and on a null env with the same spaces."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from dp_gym.sb3 import make_sb3_vec_env
+
+    torch.set_num_threads(1)
+    out = []
+    for venv in (make_sb3_vec_env(SINGLE_ID, num_envs=n_envs, with_info=False),
+                 DummyVecEnv([_NullEnv for _ in range(n_envs)])):
+        model = PPO("MlpPolicy", venv, n_steps=256, batch_size=256, n_epochs=4, seed=0, verbose=0, device="cpu")
+        t0 = time.perf_counter()
+        model.learn(total_timesteps=total)
+        out.append(total / (time.perf_counter() - t0))
+    return out[0], out[1]
 
 
 def _compile_time() -> float:
@@ -123,6 +166,11 @@ def run(quick: bool = False, closed_loop_policy: str = "baselines.reference:Refe
         res["closed_loop_sps"] = _closed_loop_rate(n_vec, secs, closed_loop_policy)
     except Exception as exc:
         res["closed_loop_error"] = f"{type(exc).__name__}: {exc}"
+    try:
+        ppo_dp, ppo_null = _ppo_fps(8, 8192 if quick else 32768)
+        res.update(ppo_fps_dp=ppo_dp, ppo_fps_null=ppo_null, ppo_ratio=ppo_dp / ppo_null)
+    except ImportError as exc:  # the rl extra is not installed
+        res["ppo_error"] = f"{type(exc).__name__}: {exc}"
     scaling = {}
     Ns = [1, 16, 256, 4096, 65536] + ([] if quick else [1 << 20])
     for n in Ns:
@@ -151,6 +199,9 @@ def _print(r: dict[str, Any]) -> None:
         ("closed loop (vector env + batched reference)",
          f"{r['closed_loop_sps'] / 1e6:.2f} M steps/s" if "closed_loop_sps" in r else r.get("closed_loop_error", "-"),
          ">= 5 M"),
+        ("SB3 PPO fps: DP env vs null env (8 envs)",
+         f"{r['ppo_ratio'] * 100:.1f} % ({r['ppo_fps_dp']:,.0f} vs {r['ppo_fps_null']:,.0f} fps)"
+         if "ppo_ratio" in r else r.get("ppo_error", "-"), ">= 95 %"),
         ("memory per env", f"{r['bytes_per_env']:.0f} bytes", "-"),
         ("first call (compile or cache load)", f"{r['first_call_s']:.2f} s", "-"),
     ]
