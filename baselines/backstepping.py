@@ -35,18 +35,8 @@ from typing import NamedTuple
 import numpy as np
 
 from dp_gym.dynamics import rotation
-from dp_gym.observer import ObserverConfig, ObserverGains, observer_gains, wrap
+from dp_gym.observer import ObserverConfig, ObserverGains, as_diag3, observer_gains, wrap
 from dp_gym.vessel import Vessel
-
-
-def _diag3(name: str, value: object) -> np.ndarray:
-    a = np.asarray(value, dtype=np.float64)
-    if a.shape == (3,):
-        a = np.diag(a)
-    if a.shape != (3, 3) or not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be a 3-vector (diagonal) or a finite 3x3 matrix, got {np.asarray(value)!r}")
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True, eq=False)
@@ -66,8 +56,8 @@ class ControllerGains:
     d: np.ndarray = field(default_factory=lambda: np.array([10.0, 10.0, 1.0, 1.0, 1.0, 1.0]))
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "C1", _diag3("C1", self.C1))
-        object.__setattr__(self, "C2", _diag3("C2", self.C2))
+        object.__setattr__(self, "C1", as_diag3("C1", self.C1))
+        object.__setattr__(self, "C2", as_diag3("C2", self.C2))
         d = np.asarray(self.d, dtype=np.float64)
         if d.shape != (6,) or not np.all(np.isfinite(d)):
             raise ValueError(f"d must be 6 finite numbers d_1..d_6, got {np.asarray(self.d)!r}")

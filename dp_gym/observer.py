@@ -83,7 +83,7 @@ def midpoint_measurement(y_prev: np.ndarray, y_next: np.ndarray) -> np.ndarray:
     return out
 
 
-def _diag3(name: str, value: object) -> np.ndarray:
+def as_diag3(name: str, value: object) -> np.ndarray:
     a = np.asarray(value, dtype=np.float64)
     if a.shape == (3,):
         a = np.diag(a)
@@ -124,7 +124,7 @@ class ObserverConfig:
         if self.K2_form not in K2_FORMS:
             raise ValueError(f"K2_form must be one of {K2_FORMS}, got {self.K2_form!r}")
         for name in ("P1", "Q1", "Q2"):
-            m = _diag3(name, getattr(self, name))
+            m = as_diag3(name, getattr(self, name))
             if not np.allclose(m, m.T) or np.linalg.eigvalsh(m).min() <= 0.0:
                 raise ValueError(f"{name} must be symmetric positive definite, got {m.tolist()}")
             s(self, name, m)
