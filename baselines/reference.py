@@ -46,7 +46,8 @@ from typing import Any
 
 import numpy as np
 
-from baselines.backstepping import BacksteppingController, ControllerGains
+from baselines.backstepping import BacksteppingController, ControllerGains, D1_matrix
+from baselines.reference_kernel import CompiledReference
 from baselines.reference_models import (
     STATE_DIM,
     LowPass2Config,
@@ -255,7 +256,11 @@ class ReferencePolicy:
         dt: float,
         reference_mode: str = "setpoint",
         config: ReferenceConfig | None = None,
+        backend: str = "numba",
     ) -> None:
+        if backend not in ("numba", "numpy"):
+            raise ValueError(f"backend must be 'numba' or 'numpy', got {backend!r}")
+        self.backend = backend
         if reference_mode not in ("setpoint", "trajectory"):
             raise ValueError(f"reference_mode must be 'setpoint' or 'trajectory', got {reference_mode!r}")
         self.config = config or load_config()
@@ -269,6 +274,10 @@ class ReferencePolicy:
         self.observer_config = obs_cfg
         self.controller = BacksteppingController(vessel, obs_cfg, self.config.controller)
         self.obs_gains = self.controller.obs_gains
+        D1 = D1_matrix(self.obs_gains.k_row_sq, self.config.controller.d)  # (33)
+        self.compiled = CompiledReference.build(
+            vessel, self.obs_gains, self.config.controller.C1, self.config.controller.C2, self.config.controller.d, D1
+        )
         kind = self.config.setpoint_reference if reference_mode == "setpoint" else self.config.trajectory_reference
         self.reference_kind = kind
         self.reference = (
@@ -279,9 +288,12 @@ class ReferencePolicy:
         self.last_tau_command: np.ndarray | None = None  # (N, 3) unsaturated tau of the last call [N, N, N m]
 
     @classmethod
-    def from_env(cls, env: Any, vessel: Vessel | None = None, config: ReferenceConfig | None = None) -> ReferencePolicy:
+    def from_env(
+        cls, env: Any, vessel: Vessel | None = None, config: ReferenceConfig | None = None, backend: str = "numba"
+    ) -> ReferencePolicy:
         """Build from a dp_gym env (or a VecEnv of them): its vessel (unless ``vessel`` is given), ``dt``,
-        thrust limits and reference type."""
+        thrust limits and reference type. ``backend``: ``"numba"`` (compiled, :mod:`baselines.reference_kernel`)
+        or ``"numpy"`` (the batched numpy equations); they agree to rounding."""
         env_vessel: Vessel = _env_attr(env, "vessel")
         env_cfg = _env_attr(env, "config")
         return cls(
@@ -290,6 +302,7 @@ class ReferencePolicy:
             dt=float(_env_attr(env, "dt")),
             reference_mode=str(env_cfg.reference),
             config=config,
+            backend=backend,
         )
 
     @property
@@ -343,9 +356,11 @@ class ReferencePolicy:
                 raise ValueError(f"state must have shape ({n}, {STATE_SIZE}), got {np.shape(state)}")
             start = np.zeros(n, dtype=bool) if episode_start is None else np.asarray(episode_start, bool).reshape(n)
             # (10)-(11): t_{k-1} -> t_k with tau_{k-1} and the midpoint measurement held
-            st[:, :6] = observer_step_si(
-                st[:, :6], midpoint_measurement(st[:, 6:9], y), st[:, 9:12], self.dt, self.vessel, self.obs_gains
-            )
+            y_mid = midpoint_measurement(st[:, 6:9], y)
+            if self.backend == "numba":
+                st[:, :6] = self.compiled.observer_step(st[:, :6], y_mid, st[:, 9:12], self.dt)
+            else:
+                st[:, :6] = observer_step_si(st[:, :6], y_mid, st[:, 9:12], self.dt, self.vessel, self.obs_gains)
             if start.any():
                 st[start] = self.initial_state(obs[start])
         x_hat = st[:, :6]
@@ -366,7 +381,10 @@ class ReferencePolicy:
         else:
             eta_d, eta_d_dot, eta_d_ddot, ref_next = self.reference.step(st[:, 12:], r)
 
-        tau_cmd = self.controller.tau(x_hat[:, :3], x_hat[:, 3:], y, eta_d, eta_d_dot, eta_d_ddot)  # (45)
+        if self.backend == "numba":
+            tau_cmd = self.compiled.tau(x_hat, y, eta_d, eta_d_dot, eta_d_ddot)  # (45)
+        else:
+            tau_cmd = self.controller.tau(x_hat[:, :3], x_hat[:, 3:], y, eta_d, eta_d_dot, eta_d_ddot)  # (45)
         self.last_tau_command = tau_cmd
         a = tau_cmd / self.tau_max
         if self.config.saturation == "scale":
