@@ -32,6 +32,7 @@ def test_numba_backend_equals_numpy_backend_along_a_closed_loop_run(env_id):
         a_ref, s_ref = ref.predict(obs, state, start)
         # per column: 1e-10 relative to the column's magnitude (forces are ~1e8 N m where the others are ~1)
         scale = 1.0 + np.abs(s_ref).max(axis=0)
+        scale[9:12] = venv.unwrapped.vessel.tau_max  # state[:, 9:12] is the applied force [N, N, N m]
         assert np.all(np.abs(s_fast - s_ref) <= 1e-10 * scale)
         np.testing.assert_array_equal(a_fast, a_ref)
         state = s_ref
