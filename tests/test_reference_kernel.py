@@ -34,7 +34,7 @@ def test_numba_backend_equals_numpy_backend_along_a_closed_loop_run(env_id):
         scale = 1.0 + np.abs(s_ref).max(axis=0)
         scale[9:12] = venv.unwrapped.vessel.tau_max  # state[:, 9:12] is the applied force [N, N, N m]
         assert np.all(np.abs(s_fast - s_ref) <= 1e-10 * scale)
-        np.testing.assert_array_equal(a_fast, a_ref)
+        np.testing.assert_allclose(a_fast, a_ref, rtol=0, atol=1e-6)  # float32 actions: a few ulp at most
         state = s_ref
         obs, _, te, tr, _ = venv.step(a_ref)
         start = te | tr
