@@ -58,6 +58,7 @@ import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -150,7 +151,7 @@ def simulate_closed_loop(
     meas_noise = rng.standard_normal((n + 1, 3)) * np.array([position_std, position_std, heading_std])
     proc = rng.standard_normal((n, 3)) * (np.zeros(3) if process_std is None else np.asarray(process_std))
     params = pack_params(plant)
-    work = np.empty((6, 6))  # rk4_step scratch (see dp_gym.simulator)
+    work = np.empty(2)  # rk4_step scratch: receives cos, sin of the new heading (see dp_gym.simulator)
     cur = np.zeros(2)
     x = np.zeros(6)
     x[:3] = eta0
@@ -449,6 +450,21 @@ def _plot_hour(lit: ClosedLoopResult, var: ClosedLoopResult, radius: float, path
     plt.close(fig)
 
 
+class _NoBar:
+    def set_description(self, _: str) -> None: ...
+    def update(self, _: int) -> None: ...
+    def close(self) -> None: ...
+
+
+def _progress(total: int) -> Any:
+    """A tqdm progress bar on stderr when tqdm is installed (the ``rl``/``bench`` extras), else nothing."""
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return _NoBar()
+    return tqdm(total=total, unit="run", leave=False)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m baselines.reproduce", description=__doc__.split("\n")[0])
     parser.add_argument("--out", required=True, help="output directory (created)")
@@ -478,14 +494,22 @@ def main(argv: list[str] | None = None) -> int:
         ("supply", f"supply (Figs. 5-6), {config.observer.resolved_design(SUPPLY_VESSEL)} observer",
          lambda nz: run_supply(config, nz, args.seed), SUPPLY_VESSEL),
     ]
+    bar = _progress(total=len(cases) * 2 + 2)
     for key, label, fn, vessel in cases:
         for noisy in (True, False):
+            bar.set_description(f"{label}, noise {'on' if noisy else 'off'}")
             res = fn(noisy)
             runs[(key, noisy)] = res
             after = SCENARIOS["supply" if key == "supply" else "tanker"]["rms_after_s"]
             rows.append({"case": label, "noise": "yes" if noisy else "no", **metrics(res, after, vessel)})
+            bar.update(1)
+    bar.set_description("tanker 1 h, paper observer")
     lit = run_tanker_hour(config, "paper", args.seed)
+    bar.update(1)
+    bar.set_description("tanker 1 h, riccati observer")
     var = run_tanker_hour(config, "riccati", args.seed)
+    bar.update(1)
+    bar.close()
     radius = SCENARIOS["tanker_1h"]["watch_radius_m"]
     for lab, res in (("tanker 1 h, paper observer", lit), ("tanker 1 h, riccati observer", var)):
         rows.append({"case": lab, "noise": "yes, limits", **metrics(res, 100.0, MOORED_TANKER)})
