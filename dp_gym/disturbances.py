@@ -47,7 +47,7 @@ WAVE_HEADING_STD_PER_HS = math.radians(0.15)  # [rad per m of Hs]
 
 # layout of the disturbance parameter block (inside the env parameter vector)
 D_ON = 0  # 1.0 when any disturbance is active
-D_CUR_MEAN = 1  # 2: mean speed, direction
+D_CUR_MEAN = 1  # 2: configured mean speed, direction (per-episode means live in the state, DS_CUR_MEAN)
 D_CUR_A = 3  # 2: AR(1) factors exp(-dt/T) for speed, direction
 D_CUR_S = 5  # 2: AR(1) innovation std for speed, direction
 D_BIAS_MEAN = 7  # 3: earth-frame mean [N, N, N m]
@@ -64,7 +64,8 @@ DS_CUR = 0  # 2: current speed, direction
 DS_BIAS = 2  # 3: bias (earth frame)
 DS_GUST = 5  # gust speed [m/s]
 DS_WAVE = 6  # 6: wave filter states (x1, x2) for x, y, psi
-DS_DIM = 12
+DS_CUR_MEAN = 12  # 2: this episode's mean current speed, direction (config, or the reset option)
+DS_DIM = 14
 
 
 @dataclass(frozen=True)
@@ -154,14 +155,16 @@ def resolve(cfg) -> DisturbanceSettings:
 
 def initial_state(ds: DisturbanceSettings, rng: np.random.Generator, wave_stationary: np.ndarray) -> np.ndarray:
     """Initial disturbance state drawn from the stationary distributions (from ``rng``)."""
-    z = rng.standard_normal(DS_DIM)
+    z = rng.standard_normal(12)  # current (2), bias (3), gust (1), wave filters (6)
     st = np.zeros(DS_DIM)
+    st[DS_CUR_MEAN] = ds.current0[0]
+    st[DS_CUR_MEAN + 1] = ds.current0[1]
     st[DS_CUR] = abs(ds.current0[0] + ds.current_std[0] * z[0])
     st[DS_CUR + 1] = ds.current0[1] + ds.current_std[1] * z[1]
     st[DS_BIAS : DS_BIAS + 3] = ds.bias0 + ds.bias_std * z[2:5]
     st[DS_GUST] = ds.gust_std * z[5]
     if ds.wave_on:
-        st[DS_WAVE:] = (wave_stationary @ z[6:12].reshape(3, 2).T).T.ravel()
+        st[DS_WAVE : DS_WAVE + 6] = (wave_stationary @ z[6:12].reshape(3, 2).T).T.ravel()
     return st
 
 
@@ -182,7 +185,7 @@ def wave_stationary_factor(blk: np.ndarray) -> np.ndarray:
 def disturbance_step(ds, blk, n, c, s, u, v, out_force, out_current):
     """Body-frame disturbance force and earth-frame current for the coming step; advance the state.
 
-    ``ds`` (DS_DIM,) per-env state, ``blk`` (D_DIM,) parameters, ``n`` (>= 9,) standard normals,
+    ``ds`` (DS_DIM,) per-env state, ``blk`` (D_DIM,) parameters, ``n`` (>= 6,) standard normals,
     ``c, s`` cos/sin of the heading, ``u, v`` body velocities [m/s]. Writes ``out_force`` (3,)
     [N, N, N m] and ``out_current`` (2,) [m/s].
     """
@@ -191,8 +194,10 @@ def disturbance_step(ds, blk, n, c, s, u, v, out_force, out_current):
     bc = ds[DS_CUR + 1]
     out_current[0] = vc * math.cos(bc)
     out_current[1] = vc * math.sin(bc)
-    ds[DS_CUR] = abs(blk[D_CUR_MEAN] + blk[D_CUR_A] * (vc - blk[D_CUR_MEAN]) + blk[D_CUR_S] * n[0])
-    ds[DS_CUR + 1] = blk[D_CUR_MEAN + 1] + blk[D_CUR_A + 1] * (bc - blk[D_CUR_MEAN + 1]) + blk[D_CUR_S + 1] * n[1]
+    vm = ds[DS_CUR_MEAN]
+    bm = ds[DS_CUR_MEAN + 1]
+    ds[DS_CUR] = abs(vm + blk[D_CUR_A] * (vc - vm) + blk[D_CUR_S] * n[0])
+    ds[DS_CUR + 1] = bm + blk[D_CUR_A + 1] * (bc - bm) + blk[D_CUR_S + 1] * n[1]
     # bias: body force J^T b
     bx = ds[DS_BIAS]
     by = ds[DS_BIAS + 1]

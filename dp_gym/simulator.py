@@ -2,7 +2,7 @@
 
 Control runs at a fixed step ``dt`` (0.1 s, the paper's sampling time) with zero-order hold on
 ``tau``; inside each step, ``substeps`` classical RK4 steps. With the paper's vessels the fastest
-open-loop mode is 0.087 1/s (supply surge-sway, 11.5 s), so one RK4 step of 0.1 s already has a
+open-loop mode is 0.087 1/s (the supply vessel's yaw-dominated 11.5 s mode), so one RK4 step of 0.1 s already has a
 local relative error of order (0.0087)^5/120 ~ 4e-13; the default is therefore ``substeps=1``.
 """
 

@@ -7,10 +7,13 @@ dp_gym env and appends its estimate to the observation, so learned policies can 
     obs[14:21]  [x_hat, y_hat, cos psi_hat, sin psi_hat, u_hat, v_hat, r_hat]   SI (m, m, -, -, m/s, m/s, rad/s)
 
 Timing (the same as :class:`baselines.reference.ReferencePolicy`): at ``reset`` the estimate is
-``eta_hat = y_0``, ``nu_hat = 0``. After ``step(a_k)`` the observer is advanced over ``dt`` with the measurement
-``y_k`` of the previous observation and the applied force ``tau_k`` held (``info["tau"]``; if the env does not
-report it, ``clip(a_k, -1, 1) * vessel.tau_max``), so the estimate appended to observation ``k+1`` is the
-prediction for ``t_{k+1}`` from ``y_0..y_k``. The appended values are clipped into the observation space (the
+``eta_hat = y_0``, ``nu_hat = 0``. After ``step(a_k)`` the observer is advanced from ``t_k`` to ``t_{k+1}`` with
+the midpoint ``(y_k + y_{k+1}) / 2`` of the two measurements and the applied force ``tau_k`` held, so the
+estimate appended to observation ``k+1`` is a filtered estimate of ``x(t_{k+1})`` from ``y_0..y_{k+1}``. The force
+is the env's ground truth ``info["tau"]`` (thruster feedback; if the env does not report it,
+``clip(a_k, -1, 1) * vessel.tau_max``). The reference policy instead uses the force it commanded (clipped);
+the two agree except in envs with thrust dynamics or thrust allocation, where the policy's force is a model
+error it has to tolerate. The appended values are clipped into the observation space (the
 env's position bounds and reference-rate bounds), which only matters for a diverging (literal, course-unstable)
 observer. The measured heading arrives as (cos, sin) and is recovered with
 ``atan2`` and unwrapped against the estimate.

@@ -342,3 +342,22 @@ def test_builtin_suite_scenarios_build_and_reset() -> None:
     assert outage["drift_window"] == (60.0, 90.0)
     assert get_scenario("calm_station_keeping").resolved_metric_kwargs()["drift_window"] == "episode"
     assert get_scenario("box_test").resolved_metric_kwargs()["drift_window"] is None
+
+
+def test_failed_episodes_count_as_worst_not_dropped():
+    rows = []
+    for seed in range(8):
+        rows.append({"scenario": "s", "policy": "zero", "seed": seed, "status": "ok", "cost": 10.0})
+        rows.append({"scenario": "s", "policy": "reference", "seed": seed, "status": "ok", "cost": 2.0})
+        # 'flaky' is as good as the reference on the episodes it survives, and fails 3 of 8
+        failed = seed < 3
+        rows.append({"scenario": "s", "policy": "flaky", "seed": seed, "status": "terminated" if failed else "ok",
+                     "cost": float("nan") if failed else 2.0})
+    scored, _ = report.add_scores(rows, zero_label="zero", reference_label="reference")
+    cells, _ = report.summarize_rows(scored, n_boot=200)
+    flaky = next(c for c in cells if c["policy"] == "flaky")
+    ref = next(c for c in cells if c["policy"] == "reference")
+    assert ref["score"] == pytest.approx(100.0)
+    assert flaky["failed"] == 3
+    assert flaky["score"] < ref["score"]  # survivors alone would tie at 100
+    assert flaky["score_lo"] == -np.inf

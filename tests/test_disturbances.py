@@ -168,3 +168,13 @@ def test_thruster_failure_reduces_capability():
     taus = [env.step(a)[4]["tau"] for _ in range(20)]
     assert taus[5][1] == pytest.approx(0.5 * env.vessel.tau_max[1], rel=1e-6)
     assert abs(taus[15][1]) < 1e-6  # no tunnel thrusters left: no sway force
+
+
+def test_reset_current_option_sets_the_mean_of_the_varying_current():
+    env = DPEnv(current_speed=0.2, current_speed_std=0.0, current_direction_std=0.0, current_time_constant=50.0,
+                wind_speed=5.0, watch_radius=1e4, **QUIET)
+    env.reset(seed=0, options={"current": (1.0, 0.5), "eta": [0, 0, 0], "nu": [0, 0, 0], "setpoint": [0, 0, 0]})
+    S = env.unwrapped._kernel.b.S
+    for _ in range(6000):  # 600 s = 12 time constants
+        env.step(np.zeros(3, dtype=np.float32))
+    np.testing.assert_allclose(S[0, core.S_DS + dist.DS_CUR : core.S_DS + dist.DS_CUR + 2], [1.0, 0.5], atol=1e-12)

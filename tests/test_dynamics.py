@@ -35,17 +35,23 @@ def test_pure_rotation_kinematics_closed_form():
     "tanker-unmoored", MOORED_TANKER.M_bis, MOORED_TANKER.D_bis, None, L=MOORED_TANKER.L,
     mass=MOORED_TANKER.mass, tau_max=MOORED_TANKER.tau_max)], ids=lambda v: v.name)
 def test_kinetic_energy_never_increases_without_thrust_and_mooring(vessel):
-    # dE/dt = -nu^T D nu <= 0 only where D's symmetric part is PSD; the supply vessel has that.
-    # The tanker's D is indefinite (course-unstable), so there energy may grow: check the sign agrees.
+    # dE/dt = -nu^T D nu: never positive where D's symmetric part is PSD (the supply vessel); the tanker's D
+    # is indefinite (course-unstable), and started along the negative eigenvector its energy grows.
     rng = np.random.default_rng(1)
-    Dsym_min = np.linalg.eigvalsh(0.5 * (vessel.D + vessel.D.T)).min()
-    for _ in range(5):
-        x0 = np.concatenate([rng.normal(size=3), rng.normal(size=3) * [1, 1, 0.01]])
-        x = simulate(vessel, x0, np.zeros(3), 0.1, 2000)
-        E = kinetic_energy(x[:, 3:], vessel)
-        if Dsym_min >= 0:
+    evals, evecs = np.linalg.eigh(0.5 * (vessel.D + vessel.D.T))
+    assert (evals.min() >= 0) == (vessel.name == "supply")
+    if evals.min() >= 0:
+        for _ in range(5):
+            x0 = np.concatenate([rng.normal(size=3), rng.normal(size=3) * [1, 1, 0.01]])
+            x = simulate(vessel, x0, np.zeros(3), 0.1, 2000)
+            E = kinetic_energy(x[:, 3:], vessel)
             assert np.all(np.diff(E) <= 1e-12 * E[0])
-    assert (Dsym_min >= 0) == (vessel.name == "supply")
+            assert E[-1] < 0.5 * E[0]
+    else:
+        nu0 = evecs[:, 0] / np.abs(evecs[:, 0]).max() * 0.1
+        x = simulate(vessel, np.concatenate([np.zeros(3), nu0]), np.zeros(3), 0.1, 5)
+        E = kinetic_energy(x[:, 3:], vessel)
+        assert E[1] > E[0]
 
 
 def test_derivative_matches_matrix_form():

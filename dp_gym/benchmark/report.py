@@ -71,8 +71,10 @@ def add_scores(
 ) -> tuple[list[dict[str, Any]], dict[str, dict[str, float]]]:
     """Copies of ``rows`` with a ``score`` column, and the anchors ``{scenario: {"j_zero", "j_reference"}}``.
 
-    Anchors default to :func:`find_anchor_labels`. Scores are NaN for failed rows and for scenarios whose
-    anchors are missing or degenerate (``J_zero <= J_reference``).
+    Anchors default to :func:`find_anchor_labels` (computed over their successful episodes). A failed episode
+    (status != ok: NaN action, divergence, NaN metric, an exception) scores ``-inf``, the worst possible, so
+    that it counts in the IQM and its confidence interval instead of being dropped (no survivorship bias).
+    Scores are NaN for scenarios whose anchors are missing or degenerate (``J_zero <= J_reference``).
     """
     if zero_label is None or reference_label is None:
         z, r = find_anchor_labels(rows)
@@ -89,7 +91,7 @@ def add_scores(
     out = []
     for r in rows:
         a = anchors[r["scenario"]]
-        j = _finite_or_inf(r.get("cost")) if _ok(r) else float("nan")
+        j = _finite_or_inf(r.get("cost")) if _ok(r) else float("inf")
         out.append({**r, "score": float(normalized_score(j, a["j_zero"], a["j_reference"]))})
     return out, anchors
 
@@ -99,10 +101,10 @@ def summarize_rows(
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """Per-(scenario, policy) summary and per-policy overall summary of scored rows.
 
-    Cell: ``n``, ``failed`` (status != ok), ``score`` (IQM), ``score_lo``/``score_hi`` (95 % bootstrap over
-    seeds), and the IQM of every metric in :data:`SUMMARY_METRICS` over the successful episodes (NaN values
-    excluded; ``<metric>_nan`` counts them when any). Overall: the IQM of all per-seed scores of a policy with a
-    bootstrap stratified by scenario.
+    Cell: ``n``, ``failed`` (status != ok), ``score`` (IQM over all episodes, failed ones at ``-inf``),
+    ``score_lo``/``score_hi`` (95 % bootstrap over seeds), and the IQM of every metric in
+    :data:`SUMMARY_METRICS` over the successful episodes (NaN values excluded; ``<metric>_nan`` counts them
+    when any). Overall: the IQM of all per-seed scores of a policy with a bootstrap stratified by scenario.
     """
     scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
     policies = list(dict.fromkeys(r["policy"] for r in rows))
@@ -113,7 +115,7 @@ def summarize_rows(
             if not rs:
                 continue
             ok = [r for r in rs if _ok(r)]
-            scores = [_finite_or_inf(r.get("score")) for r in ok]
+            scores = [_finite_or_inf(r.get("score")) for r in rs]
             est, lo, hi = stratified_bootstrap_ci([scores], n_boot=n_boot, seed=seed)
             cell: dict[str, Any] = {
                 "scenario": scn, "policy": pol, "n": len(rs), "failed": len(rs) - len(ok),
@@ -133,7 +135,7 @@ def summarize_rows(
             cells.append(cell)
     overall = []
     for pol in policies:
-        mine = [r for r in rows if r["policy"] == pol and _ok(r)]
+        mine = [r for r in rows if r["policy"] == pol]
         strata = {scn: [_finite_or_inf(r.get("score")) for r in mine if r["scenario"] == scn] for scn in scenarios}
         est, lo, hi = stratified_bootstrap_ci(strata, n_boot=n_boot, seed=seed)
         n = sum(1 for r in rows if r["policy"] == pol)

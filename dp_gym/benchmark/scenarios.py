@@ -451,7 +451,7 @@ register_scenario(Scenario(
     reset_options={"setpoint": (0.0, 0.0, 0.0)},
     metric_kwargs={"watch_radius": 3.0},
     description=(
-        "Thruster-level allocation in a 0.5 m/s current; the forward tunnel thruster and the port main propeller "
+        "Thruster-level allocation in a 0.5 m/s current; the forward tunnel thruster and the starboard main propeller "
         "fail at t = 60 s (the allocation redistributes over the remaining four)."
     ),
 ))

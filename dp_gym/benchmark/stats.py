@@ -146,7 +146,8 @@ def stratified_bootstrap_ci(
         reps = np.array([stat(row) for row in samples])
     alpha = (1.0 - confidence) / 2.0
     with np.errstate(invalid="ignore"):
-        lo, hi = np.quantile(reps, [alpha, 1.0 - alpha])
+        # "inverted_cdf" picks order statistics (no interpolation), so -inf replicates (failed episodes) give -inf
+        lo, hi = np.quantile(reps, [alpha, 1.0 - alpha], method="inverted_cdf")
     return estimate, float(lo), float(hi)
 
 

@@ -50,7 +50,8 @@ class DPEnvConfig:
             means no outage.
     Process noise and environment:
         process_noise: standard deviation of a body-frame force held over each step, as a fraction
-            of ``vessel.tau_max`` per DOF (the paper's "white noise added to the ship dynamics").
+            of ``vessel.tau_max`` per DOF (the paper's "white noise added to the ship dynamics"). It is a
+            per-step std: its effect on the motion scales with sqrt(dt), so changing ``dt`` changes it.
         current_speed [m/s], current_direction [rad, earth frame, direction the current goes to]:
             constant ocean current entering the damping through the relative velocity.
     Disturbances (all off by default; see :mod:`dp_gym.disturbances` for the models):

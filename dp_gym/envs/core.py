@@ -539,10 +539,11 @@ def reset_row(
         ds = disturbances.initial_state(dist, rng, wave_factor)
         if "current" in options:
             ds[disturbances.DS_CUR : disturbances.DS_CUR + 2] = current
+            ds[disturbances.DS_CUR_MEAN : disturbances.DS_CUR_MEAN + 2] = current
         b.S[i, S_DS : S_DS + DS_DIM] = ds
         if dist.wave_on:
             g = dist.block[disturbances.D_WAVE_GAIN : disturbances.D_WAVE_GAIN + 3]
-            b.S[i, S_WOFF : S_WOFF + 3] = g * ds[disturbances.DS_WAVE + 1 :: 2]
+            b.S[i, S_WOFF : S_WOFF + 3] = g * ds[disturbances.DS_WAVE + 1 : disturbances.DS_WAVE + 6 : 2]
     else:
         b.S[i, S_DS : S_DS + DS_DIM] = 0.0
 

@@ -61,7 +61,8 @@ DISTURBED_SPECS: dict[str, tuple[int, dict[str, Any]]] = {
          "wave_height": 5.0, "wave_period": 11.0, "bias_mean": (0.08, 0.08, 0.0), "bias_std": (0.05, 0.05, 0.02),
          "bias_time_constant": 300.0},
     ),
-    # thruster-level allocation; the forward tunnel thruster and the port main propeller fail at t = 60 s
+    # thruster-level allocation; the forward tunnel thruster and the starboard main propeller (y = +8 m)
+    # fail at t = 60 s
     "dp_gym/SupplyThrusterFailure-v0": (
         3000,
         {"vessel": "supply", **_CURRENT, **_ACT, "actuation": "allocated", "failed_thrusters": (0, 4),
