@@ -1,0 +1,410 @@
+"""Learned policies: the observation pipeline shared by training and inference, and :class:`SB3Policy`.
+
+Observation variants (``observation`` in the training config), all computed from the env's raw 14-dim
+observation (docs/design.md) by :class:`ObsPipeline`, identically at training time (:class:`PipelineVecEnv`,
+a ``VecEnvWrapper``) and at inference (:class:`SB3Policy`):
+
+``raw_stack``      per-step features of the raw noisy measurement, the last ``n_stack`` frames (every
+                   ``stack_stride``-th step) stacked, newest first.
+``raw_recurrent``  per-step features of the raw measurement only; meant for RecurrentPPO (LSTM memory).
+``observer``       per-step features plus the paper's nonlinear observer (10)-(11) estimate (eta_hat, nu_hat),
+                   run on the measurement and the applied thrust: body-frame position error and heading
+                   error of eta_hat, and nu_hat (body frame). Optionally stacked too.
+
+Per-step features (``features``):
+
+``relative`` (default) ``[e_x, e_y, e_psi, cos psi_m, sin psi_m, R^T p_r_dot, psi_r_dot, R^T p_r_ddot, psi_r_ddot]``
+                   with ``(e_x, e_y) = R(psi_m)^T (p_r - p_m)`` the body-frame position error [m], ``e_psi`` the
+                   wrapped heading error [rad]; translation invariant (the raw observation is in absolute earth
+                   coordinates, which a network generalises badly across set-points).
+``raw``            the 14 raw entries unchanged.
+``reference``      only the reference part of ``relative`` (``cos psi_r, sin psi_r`` and the body-frame reference
+                   rates / accelerations, 8 entries): with ``observation: observer`` the policy then sees no raw
+                   noisy measurement at all, only the observer's (filtered) errors and velocities.
+
+Policy state (the ``state`` of ``predict``), one row per env: ``[x_hat (6) | frames (L * F) | lstm (2 * layers *
+hidden)]`` (float64; unused parts have zero width). ``episode_start`` (or ``state=None``) re-initialises a row
+from the current observation: ``eta_hat = y``, ``nu_hat = 0``, the frame buffer filled with the first frame and
+the LSTM state zeroed.
+
+Note: the observer here is :func:`dp_gym.observer.observer_step_si` with the design of
+``configs/reference_paper.toml`` (as :class:`baselines.reference.ReferencePolicy` runs it); when
+``dp_gym.wrappers.ObserverWrapper`` lands its output should agree with this (TODO: check and share code).
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+OBS_DIM = 14
+VARIANTS = ("raw_stack", "raw_recurrent", "observer")
+FEATURES = ("relative", "raw", "reference")
+RUN_CONFIG_FILE = "config.json"
+MODEL_FILE = "model.zip"
+VECNORM_FILE = "vecnormalize.pkl"
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+@dataclass(frozen=True)
+class ObsSpec:
+    """Observation variant (see module doc)."""
+
+    variant: str = "observer"
+    features: str = "relative"
+    n_stack: int = 1
+    stack_stride: int = 1
+
+    def __post_init__(self) -> None:
+        if self.variant not in VARIANTS:
+            raise ValueError(f"observation must be one of {list(VARIANTS)}, got {self.variant!r}")
+        if self.features not in FEATURES:
+            raise ValueError(f"features must be one of {list(FEATURES)}, got {self.features!r}")
+        if self.features == "reference" and self.variant != "observer":
+            raise ValueError("features 'reference' (no measurement) needs observation 'observer'")
+        for name in ("n_stack", "stack_stride"):
+            v = getattr(self, name)
+            if int(v) != v or v < 1:
+                raise ValueError(f"{name} must be a positive integer, got {v!r}")
+            object.__setattr__(self, name, int(v))
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+class ObsPipeline:
+    """Batched, stateful map from raw observations to policy features (see module doc)."""
+
+    def __init__(self, spec: ObsSpec, vessel: Any, dt: float, observer_config: Any = None) -> None:
+        self.spec = spec
+        self.vessel = vessel
+        self.dt = float(dt)
+        self.tau_max = np.asarray(vessel.tau_max, dtype=np.float64)
+        self.frame_dim = {"relative": 11, "raw": OBS_DIM, "reference": 8}[spec.features]
+        self.use_observer = spec.variant == "observer"
+        if self.use_observer:
+            from dp_gym.observer import observer_gains
+
+            if observer_config is None:
+                from baselines.reference import load_config
+
+                rcfg = load_config()
+                observer_config = rcfg.observer
+                if not vessel.course_stable and observer_config.resolved_design(vessel) == "paper":
+                    observer_config = dataclasses.replace(observer_config, design=rcfg.course_unstable_observer)
+            self.gains = observer_gains(vessel, observer_config)
+            self.frame_dim += 6
+        self.buf_len = (spec.n_stack - 1) * spec.stack_stride + 1
+        self.x_dim = 6 if self.use_observer else 0
+        self.state_size = self.x_dim + self.buf_len * self.frame_dim
+        self.feature_dim = spec.n_stack * self.frame_dim
+
+    # --- features ------------------------------------------------------------------------------
+    def _frame(self, obs: np.ndarray, x_hat: np.ndarray | None) -> np.ndarray:
+        n = obs.shape[0]
+        if self.spec.features == "raw":
+            base = obs[:, :OBS_DIM].astype(np.float64)
+        else:
+            psi = np.arctan2(obs[:, 3], obs[:, 2]).astype(np.float64)
+            c, s = np.cos(psi), np.sin(psi)
+            psi_r = np.arctan2(obs[:, 7], obs[:, 6])
+            dx, dy = obs[:, 4] - obs[:, 0], obs[:, 5] - obs[:, 1]
+            base = np.empty((n, 11))
+            base[:, 0] = c * dx + s * dy
+            base[:, 1] = -s * dx + c * dy
+            base[:, 2] = _wrap(psi_r - psi)
+            base[:, 3] = c
+            base[:, 4] = s
+            for j, k in ((5, 8), (8, 11)):
+                base[:, j] = c * obs[:, k] + s * obs[:, k + 1]
+                base[:, j + 1] = -s * obs[:, k] + c * obs[:, k + 1]
+                base[:, j + 2] = obs[:, k + 2]
+        if self.spec.features == "reference":
+            base = np.concatenate([obs[:, 6:8].astype(np.float64), base[:, 5:]], axis=1)
+        if x_hat is None:
+            return base
+        ph = x_hat[:, 2]
+        c, s = np.cos(ph), np.sin(ph)
+        dx, dy = obs[:, 4] - x_hat[:, 0], obs[:, 5] - x_hat[:, 1]
+        est = np.empty((n, 6))
+        est[:, 0] = c * dx + s * dy
+        est[:, 1] = -s * dx + c * dy
+        est[:, 2] = _wrap(np.arctan2(obs[:, 7], obs[:, 6]) - ph)
+        est[:, 3:] = x_hat[:, 3:]
+        return np.concatenate([base, est], axis=1)
+
+    @staticmethod
+    def measurement(obs: np.ndarray) -> np.ndarray:
+        y = np.empty((obs.shape[0], 3))
+        y[:, :2] = obs[:, 0:2]
+        y[:, 2] = np.arctan2(obs[:, 3], obs[:, 2])
+        return y
+
+    def initial_state(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.atleast_2d(np.asarray(obs, dtype=np.float64))
+        st = np.zeros((obs.shape[0], self.state_size))
+        x_hat = None
+        if self.use_observer:
+            st[:, :3] = self.measurement(obs)
+            x_hat = st[:, :6]
+        frame = self._frame(obs, x_hat)
+        st[:, self.x_dim :] = np.tile(frame, (1, self.buf_len))
+        return st
+
+    def observe(
+        self, obs: np.ndarray, state: np.ndarray | None, episode_start: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Features (N, feature_dim) float32 for observations ``obs`` (N, >=14) and the updated state."""
+        obs = np.atleast_2d(np.asarray(obs, dtype=np.float64))
+        n = obs.shape[0]
+        if state is None:
+            st = self.initial_state(obs)
+        else:
+            st = np.array(state, dtype=np.float64).reshape(n, self.state_size)
+            start = np.zeros(n, bool) if episode_start is None else np.asarray(episode_start, bool).reshape(n)
+            if start.any():
+                st[start] = self.initial_state(obs[start])
+            keep = ~start
+            if keep.any():
+                x_hat = st[keep, :6] if self.use_observer else None
+                frame = self._frame(obs[keep], x_hat)
+                F = self.frame_dim
+                buf = st[keep, self.x_dim :]
+                if self.buf_len > 1:
+                    buf[:, F:] = buf[:, :-F].copy()
+                buf[:, :F] = frame
+                st[keep, self.x_dim :] = buf
+        F, k = self.frame_dim, self.spec.stack_stride
+        buf = st[:, self.x_dim :].reshape(n, self.buf_len, F)
+        feats = buf[:, ::k].reshape(n, -1)
+        return feats.astype(np.float32), st
+
+    def act(self, state: np.ndarray, obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """Advance the observer over one step with the measurement of ``obs`` and the applied ``actions``."""
+        if not self.use_observer:
+            return state
+        from dp_gym.observer import observer_step_si, unwrap_to
+
+        obs = np.atleast_2d(np.asarray(obs, dtype=np.float64))
+        st = np.array(state, dtype=np.float64)
+        x_hat = st[:, :6]
+        y = self.measurement(obs)
+        y[:, 2] = unwrap_to(y[:, 2], x_hat[:, 2])
+        a = np.clip(np.asarray(actions, dtype=np.float64).reshape(-1, 3), -1.0, 1.0)
+        st[:, :6] = observer_step_si(x_hat, y, a * self.tau_max, self.dt, self.vessel, self.gains)
+        return st
+
+
+# --- training-time wrapper ---------------------------------------------------------------------
+
+
+def _vec_env_wrapper_base() -> type:
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    return VecEnvWrapper
+
+
+class PipelineVecEnv(_vec_env_wrapper_base()):  # type: ignore[misc]
+    """SB3 ``VecEnvWrapper`` applying an :class:`ObsPipeline` (``terminal_observation`` transformed too)."""
+
+    def __init__(self, venv: Any, pipeline: ObsPipeline, action_rate_penalty: float = 0.0) -> None:
+        from gymnasium import spaces
+
+        self.pipeline = pipeline
+        self.action_rate_penalty = float(action_rate_penalty)
+        self._last_action = np.zeros((venv.num_envs, 3))
+        self._action_rate = np.zeros(venv.num_envs)
+        space = spaces.Box(-np.inf, np.inf, shape=(pipeline.feature_dim,), dtype=np.float32)
+        super().__init__(venv, observation_space=space)
+        self._state: np.ndarray | None = None
+        self._raw: np.ndarray | None = None
+
+    def reset(self) -> np.ndarray:
+        raw = self.venv.reset()
+        feats, self._state = self.pipeline.observe(raw, None)
+        self._raw = raw
+        self._last_action[:] = 0.0
+        return feats
+
+    def step_async(self, actions: np.ndarray) -> None:
+        assert self._state is not None and self._raw is not None
+        self._state = self.pipeline.act(self._state, self._raw, actions)
+        if self.action_rate_penalty:
+            a = np.clip(np.asarray(actions, dtype=np.float64).reshape(-1, 3), -1.0, 1.0)
+            self._action_rate = np.abs(a - self._last_action).sum(axis=1)
+            self._last_action = a
+        self.venv.step_async(actions)
+
+    def step_wait(self):
+        raw, rew, dones, infos = self.venv.step_wait()
+        assert self._state is not None
+        if self.action_rate_penalty:  # training-only shaping: - c * sum_i |a_i(k) - a_i(k-1)|
+            rew = (rew - self.action_rate_penalty * self._action_rate).astype(np.float32)
+            self._last_action[dones] = 0.0
+        if dones.any():
+            for i in np.flatnonzero(dones):
+                term = infos[i].get("terminal_observation")
+                if term is not None:
+                    f, _ = self.pipeline.observe(term[None], self._state[i : i + 1])
+                    infos[i]["terminal_observation"] = f[0]
+        feats, self._state = self.pipeline.observe(raw, self._state, dones)
+        self._raw = raw
+        return feats, rew, dones, infos
+
+
+# --- inference --------------------------------------------------------------------------------
+
+
+def read_run_config(path: str | Path) -> tuple[Path, dict[str, Any]]:
+    """``(run_dir, resolved config)`` of a run folder (or of its ``model.zip``)."""
+    p = Path(path)
+    run_dir = p.parent if p.suffix == ".zip" else p
+    cfg_path = run_dir / RUN_CONFIG_FILE
+    if not cfg_path.exists():
+        raise FileNotFoundError(f"{cfg_path} not found: {path} is not a dp-gym train run folder")
+    return run_dir, json.loads(cfg_path.read_text())
+
+
+class SB3Policy:
+    """A trained run as a dp_gym policy with SB3's ``predict`` on the env's raw 14-dim observation.
+
+    Loads the run folder: the model (``model.zip``, or ``best_model.zip`` with ``which="best"``), the
+    ``VecNormalize`` statistics and the observation variant; carries the pipeline state (observer, frame buffer)
+    and the LSTM state (RecurrentPPO) in ``state`` (N, S) float64.
+    """
+
+    def __init__(self, run_dir: str | Path, vessel: Any, dt: float, which: str = "final", device: str = "cpu") -> None:
+        import pickle
+
+        from baselines.rl.train import ALGOS
+
+        if which not in ("final", "best"):
+            raise ValueError(f"which must be 'final' or 'best', got {which!r}")
+        self.run_dir, self.run_config = read_run_config(run_dir)
+        cfg = self.run_config
+        model_file, vn = self.run_dir / MODEL_FILE, self.run_dir / VECNORM_FILE
+        if which == "best" and (self.run_dir / "best_model.zip").exists():
+            model_file, vn = self.run_dir / "best_model.zip", self.run_dir / "best_vecnormalize.pkl"
+        model = ALGOS[cfg["algo"]]().load(str(model_file), device=device)
+        norm = None
+        if vn.exists():
+            with vn.open("rb") as f:
+                norm = pickle.load(f)
+        self._setup(model, cfg["algo"], ObsSpec(**cfg["observation"]), vessel, dt, norm)
+
+    @classmethod
+    def from_model(
+        cls, model: Any, algo: str, spec: ObsSpec, vessel: Any, dt: float, vecnormalize: Any = None
+    ) -> SB3Policy:
+        """Wrap an in-memory model (used for evaluation during training); ``vecnormalize``: its statistics."""
+        self = cls.__new__(cls)
+        self.run_dir, self.run_config = None, None
+        self._setup(model, algo, spec, vessel, dt, vecnormalize)
+        return self
+
+    def _setup(self, model: Any, algo: str, spec: ObsSpec, vessel: Any, dt: float, norm: Any) -> None:
+        self.model, self.algo, self.spec = model, algo, spec
+        self.pipeline = ObsPipeline(spec, vessel, dt)
+        self.obs_rms = None
+        self.clip_obs, self.epsilon = 10.0, 1e-8
+        if norm is not None:
+            if getattr(norm, "norm_obs", True):
+                self.obs_rms = copy.deepcopy(norm.obs_rms)
+            self.clip_obs, self.epsilon = float(norm.clip_obs), float(norm.epsilon)
+        self.recurrent = algo == "recurrentppo"
+        if self.recurrent:
+            lstm = model.policy.lstm_actor
+            self.lstm_layers, self.lstm_hidden = int(lstm.num_layers), int(lstm.hidden_size)
+            self.lstm_size = 2 * self.lstm_layers * self.lstm_hidden
+        else:
+            self.lstm_size = 0
+
+    @classmethod
+    def from_path(cls, path: str | Path, env: Any = None, **kwargs: Any) -> SB3Policy:
+        """Load a run folder; the vessel and ``dt`` come from ``env`` or else from the run's env config."""
+        if env is not None:
+            return cls.from_env(env, path=path, **kwargs)
+        from dp_gym.envs.config import DPEnvConfig
+
+        _, cfg = read_run_config(path)
+        ecfg = DPEnvConfig.from_dict(cfg["env_config"])
+        vessel = kwargs.pop("vessel", None) or ecfg.vessel
+        return cls(path, vessel, ecfg.dt, **kwargs)
+
+    @classmethod
+    def from_env(cls, env: Any, path: str | Path | None = None, vessel: Any = None, **kwargs: Any) -> SB3Policy:
+        """Load ``path`` for ``env`` (its vessel and ``dt``; ``vessel`` overrides the observer's model)."""
+        if path is None:
+            raise ValueError("SB3Policy.from_env needs path= (a dp-gym train run folder)")
+        base = getattr(env, "unwrapped", env)
+        get = (lambda n: getattr(base, n)) if hasattr(base, "vessel") else (lambda n: env.get_attr(n)[0])
+        return cls(path, vessel if vessel is not None else get("vessel"), float(get("dt")), **kwargs)
+
+    @property
+    def state_size(self) -> int:
+        return self.pipeline.state_size + self.lstm_size
+
+    def normalize(self, feats: np.ndarray) -> np.ndarray:
+        if self.obs_rms is None:
+            return feats
+        z = (feats - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + self.epsilon)
+        return np.clip(z, -self.clip_obs, self.clip_obs).astype(np.float32)
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: np.ndarray | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        obs_in = np.asarray(observation)
+        single = obs_in.ndim == 1
+        obs = np.atleast_2d(obs_in)
+        if obs.shape[1] < OBS_DIM:
+            raise ValueError(f"observation must have shape (N, >={OBS_DIM}), got {obs_in.shape}")
+        n = obs.shape[0]
+        P = self.pipeline.state_size
+        if state is None:
+            st = np.zeros((n, self.state_size))
+            start = np.ones(n, bool)
+        else:
+            st = np.array(state, dtype=np.float64).reshape(n, self.state_size)
+            start = np.zeros(n, bool) if episode_start is None else np.asarray(episode_start, bool).reshape(n)
+        feats, pst = self.pipeline.observe(obs, None if state is None else st[:, :P], start)
+        x = self.normalize(feats)
+        if self.recurrent:
+            L, H = self.lstm_layers, self.lstm_hidden
+            lstm = st[:, P:].reshape(n, 2, L, H)
+            lstm[start] = 0.0
+            hc = (np.ascontiguousarray(lstm[:, 0].transpose(1, 0, 2)).astype(np.float32),
+                  np.ascontiguousarray(lstm[:, 1].transpose(1, 0, 2)).astype(np.float32))
+            actions, (h, c) = self.model.predict(x, state=hc, episode_start=start, deterministic=deterministic)
+            new_lstm = np.stack([np.asarray(h).transpose(1, 0, 2), np.asarray(c).transpose(1, 0, 2)], axis=1)
+        else:
+            actions, _ = self.model.predict(x, deterministic=deterministic)
+            new_lstm = np.zeros((n, 0))
+        actions = np.clip(np.asarray(actions, dtype=np.float32).reshape(n, 3), -1.0, 1.0)
+        pst = self.pipeline.act(pst, obs, actions)
+        new_state = np.concatenate([pst, new_lstm.reshape(n, -1).astype(np.float64)], axis=1)
+        return (actions[0] if single else actions), new_state
+
+
+def load_policy(path: str, env: Any, **kwargs: Any) -> SB3Policy:
+    """Benchmark runner loader for ``"sb3:PATH"`` (PATH: a run folder or its ``model.zip``; ``PATH@best``
+    picks ``best_model.zip``)."""
+    if path.endswith("@best"):
+        path, kwargs = path[: -len("@best")], {**kwargs, "which": "best"}
+    return SB3Policy.from_env(env, path=path, **kwargs)
+
+
+__all__ = ["FEATURES", "VARIANTS", "ObsPipeline", "ObsSpec", "PipelineVecEnv", "SB3Policy", "load_policy",
+           "read_run_config"]
