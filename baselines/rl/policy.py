@@ -28,8 +28,12 @@ from the current observation: ``eta_hat = y``, ``nu_hat = 0``, the frame buffer 
 the LSTM state zeroed.
 
 Note: the observer here is :func:`dp_gym.observer.observer_step_si` with the design of
-``configs/reference_paper.toml`` (as :class:`baselines.reference.ReferencePolicy` runs it); when
-``dp_gym.wrappers.ObserverWrapper`` lands its output should agree with this (TODO: check and share code).
+``configs/reference_paper.toml`` (the same equations and gains as :class:`baselines.reference.ReferencePolicy`
+and :class:`dp_gym.wrappers.ObserverWrapper`), applied batched inside the VecEnv pipeline. Its timing is the
+one-step *predictor* form: after action ``a_k`` the estimate is advanced over ``[t_k, t_{k+1}]`` with ``y_k`` and
+the clipped command held, so the features at ``t_{k+1}`` use ``y_0..y_k`` plus the raw ``y_{k+1}``; the wrapper
+and the reference policy use the filtered (midpoint) form that already includes ``y_{k+1}``. The trained runs in
+the README were trained with this form, so it is kept.
 """
 
 from __future__ import annotations
