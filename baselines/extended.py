@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.reference import ReferenceConfig, ReferencePolicy, _env_attr, _measurement
+from baselines.reference import ReferenceConfig, ReferencePolicy, _env_attr, _measurement, batch_inputs
 from baselines.reference_models import STATE_DIM as REF_DIM
 from baselines.reference_models import init_state
 from dp_gym.dynamics import rotation
@@ -59,7 +59,6 @@ from dp_gym.passive_observer import (
 )
 from dp_gym.vessel import Vessel
 
-OBS_DIM = 14
 X = slice(0, OBS_STATE_DIM)
 Y_PREV = slice(15, 18)
 TAU_PREV = slice(18, 21)
@@ -172,20 +171,11 @@ class ExtendedReferencePolicy:
         ``deterministic`` is accepted for SB3 compatibility; the policy is always deterministic.
         """
         del deterministic
-        obs_in = np.asarray(observation, dtype=np.float64)
-        single = obs_in.ndim == 1
-        obs = np.atleast_2d(obs_in)
-        if obs.ndim != 2 or obs.shape[1] < OBS_DIM:
-            raise ValueError(f"observation must have shape (N, >={OBS_DIM}) or (>={OBS_DIM},), got {obs_in.shape}")
+        obs, y, st, start, single = batch_inputs(observation, state, episode_start, STATE_SIZE)
         n = obs.shape[0]
-        y = _measurement(obs)
-        if state is None:
+        if st is None:
             st = self.initial_state(obs)
         else:
-            st = np.array(state, dtype=np.float64).reshape(n, -1)
-            if st.shape != (n, STATE_SIZE):
-                raise ValueError(f"state must have shape ({n}, {STATE_SIZE}), got {np.shape(state)}")
-            start = np.zeros(n, dtype=bool) if episode_start is None else np.asarray(episode_start, bool).reshape(n)
             # (FS-1)-(FS-5): t_{k-1} -> t_k with tau_{k-1} and the midpoint measurement held
             st[:, X] = observer_step(
                 st[:, X], midpoint_measurement(st[:, Y_PREV], y), st[:, TAU_PREV], self.dt, self.obs_gains

@@ -341,20 +341,11 @@ class ReferencePolicy:
         ``deterministic`` is accepted for SB3 compatibility; the policy is always deterministic.
         """
         del deterministic
-        obs_in = np.asarray(observation, dtype=np.float64)
-        single = obs_in.ndim == 1
-        obs = np.atleast_2d(obs_in)
-        if obs.ndim != 2 or obs.shape[1] < OBS_DIM:
-            raise ValueError(f"observation must have shape (N, >={OBS_DIM}) or (>={OBS_DIM},), got {obs_in.shape}")
+        obs, y, st, start, single = batch_inputs(observation, state, episode_start, STATE_SIZE)
         n = obs.shape[0]
-        y = _measurement(obs)
-        if state is None:
+        if st is None:
             st = self.initial_state(obs)
         else:
-            st = np.array(state, dtype=np.float64).reshape(n, -1)
-            if st.shape != (n, STATE_SIZE):
-                raise ValueError(f"state must have shape ({n}, {STATE_SIZE}), got {np.shape(state)}")
-            start = np.zeros(n, dtype=bool) if episode_start is None else np.asarray(episode_start, bool).reshape(n)
             # (10)-(11): t_{k-1} -> t_k with tau_{k-1} and the midpoint measurement held
             y_mid = midpoint_measurement(st[:, 6:9], y)
             if self.backend == "numba":
@@ -397,6 +388,31 @@ class ReferencePolicy:
         new_state[:, 9:12] = tau_applied
         new_state[:, 12:] = ref_next
         return (a[0] if single else a), new_state
+
+
+def batch_inputs(
+    observation: np.ndarray, state: np.ndarray | None, episode_start: np.ndarray | None, state_size: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None, bool]:
+    """Parse the arguments of a ``predict`` call of an observer-based policy.
+
+    Returns ``(obs (N, >=14) float64, y (N, 3) measurement, state copy (N, state_size) or None when
+    ``state`` is None, episode-start mask (N,) or None, single)``; ``single`` is True for one observation
+    of shape (obs_dim,). Wrong shapes raise ``ValueError``.
+    """
+    obs_in = np.asarray(observation, dtype=np.float64)
+    single = obs_in.ndim == 1
+    obs = np.atleast_2d(obs_in)
+    if obs.ndim != 2 or obs.shape[1] < OBS_DIM:
+        raise ValueError(f"observation must have shape (N, >={OBS_DIM}) or (>={OBS_DIM},), got {obs_in.shape}")
+    n = obs.shape[0]
+    y = _measurement(obs)
+    if state is None:
+        return obs, y, None, None, single
+    st = np.array(state, dtype=np.float64).reshape(n, -1)
+    if st.shape != (n, state_size):
+        raise ValueError(f"state must have shape ({n}, {state_size}), got {np.shape(state)}")
+    start = np.zeros(n, dtype=bool) if episode_start is None else np.asarray(episode_start, bool).reshape(n)
+    return obs, y, st, start, single
 
 
 def _measurement(obs: np.ndarray) -> np.ndarray:
