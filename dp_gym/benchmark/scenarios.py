@@ -397,65 +397,44 @@ register_scenario(Scenario(
 ))
 
 # --- disturbances (the disturbance issue): the disturbed ids, each at a constant set-point ---------------
-register_scenario(Scenario(
-    name="current",
-    env_id="dp_gym/SupplyCurrent-v0",
-    duration=600.0,
-    tags=("station-keeping", "disturbance", "current", "supply"),
-    reset_options={"setpoint": (0.0, 0.0, 0.0)},
-    metric_kwargs={"watch_radius": 3.0},
-    description=(
-        "Station keeping in a 0.5 m/s current towards the north-east (slow Gauss-Markov variation: 0.05 m/s, "
-        "5 deg, T = 600 s); 1 s thrust dynamics. A law without integral action or bias estimation keeps an offset."
-    ),
-))
 
-register_scenario(Scenario(
-    name="current_wind",
-    env_id="dp_gym/SupplyCurrentWind-v0",
-    duration=600.0,
-    tags=("station-keeping", "disturbance", "current", "wind", "supply"),
-    reset_options={"setpoint": (0.0, 0.0, 0.0)},
-    metric_kwargs={"watch_radius": 3.0},
-    description="As current, plus a 12 m/s wind (towards 60 deg) with 1.5 m/s gusts (T = 30 s).",
-))
 
-register_scenario(Scenario(
-    name="moderate_sea",
-    env_id="dp_gym/SupplyModerateSea-v0",
-    duration=600.0,
-    tags=("station-keeping", "disturbance", "waves", "supply"),
-    reset_options={"setpoint": (0.0, 0.0, 0.0)},
-    metric_kwargs={"watch_radius": 5.0},
-    description=(
-        "Moderate sea (Hs 2.5 m, Tp 8 s): wave-frequency motion on the position reference, current, wind and a "
-        "slowly varying drift bias (mean 5 % of the limits)."
-    ),
-))
+def _station_keeping_in(name: str, env_id: str, tags: tuple[str, ...], description: str, duration: float = 600.0,
+                        watch_radius: float = 3.0) -> Scenario:
+    """Station keeping at (0, 0, 0 deg) in one of the disturbed ids."""
+    return register_scenario(Scenario(
+        name=name, env_id=env_id, duration=duration, tags=("station-keeping", "disturbance", *tags, "supply"),
+        reset_options={"setpoint": (0.0, 0.0, 0.0)}, metric_kwargs={"watch_radius": watch_radius},
+        description=description,
+    ))
 
-register_scenario(Scenario(
-    name="rough_sea",
-    env_id="dp_gym/SupplyRoughSea-v0",
-    duration=600.0,
-    tags=("station-keeping", "disturbance", "waves", "supply"),
-    reset_options={"setpoint": (0.0, 0.0, 0.0)},
-    metric_kwargs={"watch_radius": 5.0},
-    description="Rough sea (Hs 5 m, Tp 11 s), 18 m/s wind with 3 m/s gusts, drift bias 8 % of the limits.",
-))
 
-register_scenario(Scenario(
-    name="thruster_failure",
-    env_id="dp_gym/SupplyThrusterFailure-v0",
+_station_keeping_in(
+    "current", "dp_gym/SupplyCurrent-v0", ("current",),
+    "Station keeping in a 0.5 m/s current towards the north-east (slow Gauss-Markov variation: 0.05 m/s, "
+    "5 deg, T = 600 s); 1 s thrust dynamics. A law without integral action or bias estimation keeps an offset.",
+)
+_station_keeping_in(
+    "current_wind", "dp_gym/SupplyCurrentWind-v0", ("current", "wind"),
+    "As current, plus a 12 m/s wind (towards 60 deg) with 1.5 m/s gusts (T = 30 s).",
+)
+_station_keeping_in(
+    "moderate_sea", "dp_gym/SupplyModerateSea-v0", ("waves",),
+    "Moderate sea (Hs 2.5 m, Tp 8 s): wave-frequency motion on the position reference, current, wind and a "
+    "slowly varying drift bias (mean 5 % of the limits).",
+    watch_radius=5.0,
+)
+_station_keeping_in(
+    "rough_sea", "dp_gym/SupplyRoughSea-v0", ("waves",),
+    "Rough sea (Hs 5 m, Tp 11 s), 18 m/s wind with 3 m/s gusts, drift bias 8 % of the limits.",
+    watch_radius=5.0,
+)
+_station_keeping_in(
+    "thruster_failure", "dp_gym/SupplyThrusterFailure-v0", ("actuators",),
+    "Thruster-level allocation in a 0.5 m/s current; the forward tunnel thruster and the starboard main propeller "
+    "fail at t = 60 s (the allocation redistributes over the remaining four).",
     duration=300.0,
-    tags=("station-keeping", "disturbance", "actuators", "supply"),
-    reset_options={"setpoint": (0.0, 0.0, 0.0)},
-    metric_kwargs={"watch_radius": 3.0},
-    description=(
-        "Thruster-level allocation in a 0.5 m/s current; the forward tunnel thruster and the starboard main propeller "
-        "fail at t = 60 s (the allocation redistributes over the remaining four)."
-    ),
-))
-
+)
 
 __all__ = [
     "DEFAULT_EVAL_SEEDS",
