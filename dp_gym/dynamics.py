@@ -30,22 +30,29 @@ from dp_gym.vessel import Vessel
 P_MINV = 0  # 9 entries, row-major M^-1 (SI)
 P_D = 9  # 9 entries, D (SI)
 P_K = 18  # 9 entries, K (SI)
-N_PARAMS = 27
+P_A2 = 27  # 9 entries, A2 = -M^-1 D (8)
+P_A1 = 36  # 9 entries, A1 = -M^-1 K (8)
+P_HAS_K = 45  # 1.0 when K != 0 (mooring), else the A1 term is skipped
+N_PARAMS = 46
+_INV_2PI = 1.0 / (2.0 * math.pi)
 
 
 def pack_params(vessel: Vessel) -> np.ndarray:
-    """Flat float64 parameter vector [M^-1, D, K] (row-major, SI) used by the compiled dynamics."""
+    """Flat float64 parameter vector [M^-1, D, K, A2, A1, K != 0] (row-major, SI) of the compiled dynamics."""
     p = np.empty(N_PARAMS, dtype=np.float64)
     p[P_MINV : P_MINV + 9] = vessel.M_inv.ravel()
     p[P_D : P_D + 9] = vessel.D.ravel()
     p[P_K : P_K + 9] = vessel.K.ravel()
+    p[P_A2 : P_A2 + 9] = vessel.A2.ravel()
+    p[P_A1 : P_A1 + 9] = vessel.A1.ravel()
+    p[P_HAS_K] = 1.0 if np.any(vessel.K != 0.0) else 0.0
     return p
 
 
 @numba.njit(cache=True, inline="always")
 def wrap_angle(a: float) -> float:
     """Wrap an angle to (-pi, pi] [rad]."""
-    return a - 2.0 * math.pi * math.ceil((a - math.pi) / (2.0 * math.pi))
+    return a - 2.0 * math.pi * math.ceil((a - math.pi) * _INV_2PI)
 
 
 @numba.njit(cache=True, inline="always")
@@ -66,10 +73,11 @@ def rotate(c: float, s: float, d: float):
 
 
 @numba.njit(cache=True, inline="always")
-def derivative_scalar(x, y, psi, u, v, r, c, s, t0, t1, t2, vcx, vcy, params):
-    """(1)-(3) on scalars: returns ``x_dot`` as a 6-tuple; ``c, s`` = cos, sin of ``psi``.
+def derivative_scalar(x, y, psi, u, v, r, c, s, b0, b1, b2, vcx, vcy, params):
+    """(1)-(3) on scalars, in the form (6)-(7): returns ``x_dot`` as a 6-tuple.
 
-    ``t0..t2`` body-frame force [N, N, N m]; ``vcx, vcy`` earth-fixed current [m/s].
+    ``c, s`` = cos, sin of ``psi``; ``b = M^-1 tau`` [m/s^2, m/s^2, rad/s^2] (see :func:`force_to_accel`);
+    ``vcx, vcy`` earth-fixed current [m/s]. ``nu_dot = A2 nu_r + A1 eta + M^-1 tau``, ``nu_r = nu - nu_c``.
     """
     # (2)-(3): eta_dot = J(psi) nu
     xd = c * u - s * v
@@ -77,24 +85,30 @@ def derivative_scalar(x, y, psi, u, v, r, c, s, t0, t1, t2, vcx, vcy, params):
     # relative velocity nu_r = nu - J^T(psi) [Vc_x, Vc_y, 0]
     ur = u - (c * vcx + s * vcy)
     vr = v - (-s * vcx + c * vcy)
-    # (1): M nu_dot = tau - D nu_r - K eta
-    f0 = t0 - (params[P_D + 0] * ur + params[P_D + 1] * vr + params[P_D + 2] * r)
-    f1 = t1 - (params[P_D + 3] * ur + params[P_D + 4] * vr + params[P_D + 5] * r)
-    f2 = t2 - (params[P_D + 6] * ur + params[P_D + 7] * vr + params[P_D + 8] * r)
-    f0 -= params[P_K + 0] * x + params[P_K + 1] * y + params[P_K + 2] * psi
-    f1 -= params[P_K + 3] * x + params[P_K + 4] * y + params[P_K + 5] * psi
-    f2 -= params[P_K + 6] * x + params[P_K + 7] * y + params[P_K + 8] * psi
-    ud = params[P_MINV + 0] * f0 + params[P_MINV + 1] * f1 + params[P_MINV + 2] * f2
-    vd = params[P_MINV + 3] * f0 + params[P_MINV + 4] * f1 + params[P_MINV + 5] * f2
-    rd = params[P_MINV + 6] * f0 + params[P_MINV + 7] * f1 + params[P_MINV + 8] * f2
+    # (1) as (7): nu_dot = A2 nu_r + A1 eta + B tau
+    ud = b0 + params[P_A2 + 0] * ur + params[P_A2 + 1] * vr + params[P_A2 + 2] * r
+    vd = b1 + params[P_A2 + 3] * ur + params[P_A2 + 4] * vr + params[P_A2 + 5] * r
+    rd = b2 + params[P_A2 + 6] * ur + params[P_A2 + 7] * vr + params[P_A2 + 8] * r
+    if params[P_HAS_K] != 0.0:
+        ud += params[P_A1 + 0] * x + params[P_A1 + 1] * y + params[P_A1 + 2] * psi
+        vd += params[P_A1 + 3] * x + params[P_A1 + 4] * y + params[P_A1 + 5] * psi
+        rd += params[P_A1 + 6] * x + params[P_A1 + 7] * y + params[P_A1 + 8] * psi
     return xd, yd, r, ud, vd, rd
+
+
+@numba.njit(cache=True, inline="always")
+def force_to_accel(t0, t1, t2, params):
+    """``M^-1 tau`` for a body-frame force ``tau`` [N, N, N m] -> (3,) tuple."""
+    return (params[P_MINV + 0] * t0 + params[P_MINV + 1] * t1 + params[P_MINV + 2] * t2,
+            params[P_MINV + 3] * t0 + params[P_MINV + 4] * t1 + params[P_MINV + 5] * t2,
+            params[P_MINV + 6] * t0 + params[P_MINV + 7] * t1 + params[P_MINV + 8] * t2)
 
 
 @numba.njit(cache=True)
 def derivative_cs(x, c, s, tau, current, params, out):
     """:func:`derivative` with ``c = cos(psi)``, ``s = sin(psi)`` supplied by the caller."""
-    d = derivative_scalar(x[0], x[1], x[2], x[3], x[4], x[5], c, s, tau[0], tau[1], tau[2], current[0], current[1],
-                          params)
+    b0, b1, b2 = force_to_accel(tau[0], tau[1], tau[2], params)
+    d = derivative_scalar(x[0], x[1], x[2], x[3], x[4], x[5], c, s, b0, b1, b2, current[0], current[1], params)
     for j in range(6):
         out[j] = d[j]
 
@@ -146,6 +160,7 @@ __all__ = [
     "derivative",
     "derivative_cs",
     "derivative_scalar",
+    "force_to_accel",
     "rotate",
     "rotation",
     "state_derivative",

@@ -13,7 +13,7 @@ import math
 import numba
 import numpy as np
 
-from dp_gym.dynamics import derivative_scalar, pack_params, rotate
+from dp_gym.dynamics import derivative_scalar, force_to_accel, pack_params, rotate
 from dp_gym.vessel import Vessel
 
 
@@ -30,6 +30,7 @@ def rk4_scalar(X, Y, PSI, U, V, R, t0, t1, t2, vcx, vcy, params, dt, substeps):
     hh = 0.5 * h
     w = h / 6.0
     p = params
+    t0, t1, t2 = force_to_accel(t0, t1, t2, p)  # M^-1 tau, held over the step
     psi0 = PSI
     c0 = math.cos(psi0)
     s0 = math.sin(psi0)

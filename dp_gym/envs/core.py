@@ -132,8 +132,8 @@ def param_vector(cfg: DPEnvConfig) -> np.ndarray:
     c[C_HPER] = cfg.measurement_period("heading_rate_hz")
     c[C_WATCH] = cfg.watch_radius
     c[C_W0 : C_W2 + 1] = cfg.reward_weights
-    c[C_PSCALE] = cfg.position_scale
-    c[C_HSCALE] = cfg.heading_scale
+    c[C_PSCALE] = 1.0 / cfg.position_scale  # stored as reciprocals (a multiply in the kernel)
+    c[C_HSCALE] = 1.0 / cfg.heading_scale
     v[P_DIST : P_DIST + D_DIM] = disturbances.resolve(cfg).block
     a = v[P_ACT:]
     a[PA_MODE] = {"generalized": 0, "allocated": 1, "thrusters": 2}[cfg.actuation]
@@ -250,8 +250,8 @@ def _observe(S, i, P, a_thr, obs, aux):
     ey = S[i, S_X + 1] - aux[i, A_ETA_D + 1]
     dpos = math.sqrt(ex * ex + ey * ey)
     dpsi = wrap_angle(S[i, S_X + 2] - aux[i, A_ETA_D + 2])
-    qp = dpos / P[P_CFG + C_PSCALE]
-    qh = dpsi / P[P_CFG + C_HSCALE]
+    qp = dpos * P[P_CFG + C_PSCALE]
+    qh = dpsi * P[P_CFG + C_HSCALE]
     r_pos = 1.0 / (1.0 + qp * qp)
     r_head = 1.0 / (1.0 + qh * qh)
     r_thr = 1.0 - a_thr
@@ -262,10 +262,8 @@ def _observe(S, i, P, a_thr, obs, aux):
     aux[i, A_R_THR] = r_thr
     aux[i, A_T] = t
     aux[i, A_REW] = P[P_CFG + C_W0] * r_pos + P[P_CFG + C_W1] * r_head + P[P_CFG + C_W2] * r_thr
-    finite = True
-    for j in range(6):
-        if not math.isfinite(S[i, S_X + j]):
-            finite = False
+    # one test for the whole state: a sum of finite values is finite (overflow past 1e308 aside)
+    finite = math.isfinite(S[i, S_X] + S[i, S_X + 1] + S[i, S_X + 2] + S[i, S_X + 3] + S[i, S_X + 4] + S[i, S_X + 5])
     aux[i, A_TERM] = 1.0 if (dpos > P[P_CFG + C_WATCH] or not finite) else 0.0
 
 
