@@ -50,23 +50,27 @@ def _single_env_rate(env_id: str, n_steps: int, seed: int = 0) -> float:
     return n_steps / (time.perf_counter() - t0)
 
 
-def _vector_rate(make: Any, n_envs: int, min_seconds: float, with_noise: bool = True) -> float:
+def _vector_rate(make: Any, n_envs: int, min_seconds: float, windows: int = 3) -> float:
+    """Env-steps/s of a vector env with pre-sampled actions: the best of ``windows`` timing windows of
+    ``min_seconds / windows`` each (as ``timeit`` does: noise on a shared machine only slows a window)."""
     venv = make(n_envs)
     venv.reset(seed=0)
     rng = np.random.default_rng(0)
-    acts = [venv.action_space.sample() if rng is None else
-            rng.uniform(-1, 1, size=venv.action_space.shape).astype(venv.action_space.dtype) for _ in range(4)]
+    acts = [rng.uniform(-1, 1, size=venv.action_space.shape).astype(venv.action_space.dtype) for _ in range(4)]
     venv.step(acts[0])
-    steps = 0
-    t0 = time.perf_counter()
-    while True:
-        for a in acts:
-            venv.step(a)
-        steps += len(acts)
-        el = time.perf_counter() - t0
-        if el >= min_seconds:
-            break
-    return steps * n_envs / el
+    best = 0.0
+    for _ in range(windows):
+        steps = 0
+        t0 = time.perf_counter()
+        while True:
+            for a in acts:
+                venv.step(a)
+            steps += len(acts)
+            el = time.perf_counter() - t0
+            if el >= min_seconds / windows:
+                break
+        best = max(best, steps * n_envs / el)
+    return best
 
 
 def _dp_vec(n: int) -> DPVectorEnv:
@@ -120,8 +124,12 @@ class _NullEnv(gym.Env):
         return np.zeros(14, dtype=np.float32), 0.0, False, self._t >= 3000, {}
 
 
-def _ppo_fps(n_envs: int, total: int) -> tuple[float, float]:
-    """SB3 PPO training fps on the DP env (native adapter) and on a null env with the same spaces."""
+def _ppo_fps(n_envs: int, total: int, repeats: int = 3) -> tuple[float, float]:
+    """SB3 PPO training fps on the DP env (native adapter) and on a null env with the same spaces.
+
+    The two are timed alternately ``repeats`` times and the best of each is kept (timing noise on a
+    shared machine only ever slows a run down).
+    """
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -129,14 +137,15 @@ def _ppo_fps(n_envs: int, total: int) -> tuple[float, float]:
     from dp_gym.sb3 import make_sb3_vec_env
 
     torch.set_num_threads(1)
-    out = []
-    for venv in (make_sb3_vec_env(SINGLE_ID, num_envs=n_envs, with_info=False),
-                 DummyVecEnv([_NullEnv for _ in range(n_envs)])):
-        model = PPO("MlpPolicy", venv, n_steps=256, batch_size=256, n_epochs=4, seed=0, verbose=0, device="cpu")
-        t0 = time.perf_counter()
-        model.learn(total_timesteps=total)
-        out.append(total / (time.perf_counter() - t0))
-    return out[0], out[1]
+    best = [0.0, 0.0]
+    for _ in range(repeats):
+        for j, venv in enumerate((make_sb3_vec_env(SINGLE_ID, num_envs=n_envs, with_info=False),
+                                  DummyVecEnv([_NullEnv for _ in range(n_envs)]))):
+            model = PPO("MlpPolicy", venv, n_steps=256, batch_size=256, n_epochs=4, seed=0, verbose=0, device="cpu")
+            t0 = time.perf_counter()
+            model.learn(total_timesteps=total)
+            best[j] = max(best[j], total / (time.perf_counter() - t0))
+    return best[0], best[1]
 
 
 def _compile_time() -> float:
@@ -167,7 +176,7 @@ def run(quick: bool = False, closed_loop_policy: str = "baselines.reference:Refe
     except Exception as exc:
         res["closed_loop_error"] = f"{type(exc).__name__}: {exc}"
     try:
-        ppo_dp, ppo_null = _ppo_fps(8, 8192 if quick else 32768)
+        ppo_dp, ppo_null = _ppo_fps(8, 8192 if quick else 16384, repeats=1 if quick else 3)
         res.update(ppo_fps_dp=ppo_dp, ppo_fps_null=ppo_null, ppo_ratio=ppo_dp / ppo_null)
     except ImportError as exc:  # the rl extra is not installed
         res["ppo_error"] = f"{type(exc).__name__}: {exc}"
