@@ -172,7 +172,6 @@ class ExtendedReferencePolicy:
         """
         del deterministic
         obs, y, st, start, single = batch_inputs(observation, state, episode_start, STATE_SIZE)
-        n = obs.shape[0]
         if st is None:
             st = self.initial_state(obs)
         else:
@@ -185,30 +184,14 @@ class ExtendedReferencePolicy:
         eta_hat, nu_hat, b_hat = split_state(st[:, X])
         y[:, 2] = unwrap_to(y[:, 2], eta_hat[:, 2])
 
-        # reference (as in ReferencePolicy)
-        r = np.empty((n, 3))
-        r[:, :2] = obs[:, 4:6]
-        r[:, 2] = np.arctan2(obs[:, 7], obs[:, 6])
-        if self.reference is None:
-            eta_d = r.copy()
-            eta_d[:, 2] = unwrap_to(r[:, 2], eta_hat[:, 2])
-            if self.reference_mode == "trajectory":
-                eta_d_dot, eta_d_ddot = obs[:, 8:11].copy(), obs[:, 11:14].copy()
-            else:
-                eta_d_dot, eta_d_ddot = np.zeros((n, 3)), np.zeros((n, 3))
-            ref_next = st[:, REF]
-        else:
-            eta_d, eta_d_dot, eta_d_ddot, ref_next = self.reference.step(st[:, REF], r)
+        eta_d, eta_d_dot, eta_d_ddot, ref_next = self.paper.reference_signals(obs, eta_hat[:, 2], st[:, REF])
 
         tau_cmd = self.controller.tau(eta_hat, nu_hat, y, eta_d, eta_d_dot, eta_d_ddot)  # (45)
         if self.bias_feedforward:
             JT = np.swapaxes(rotation(y[:, 2]), -1, -2)
             tau_cmd = tau_cmd - np.matmul(JT, b_hat[..., None])[..., 0]  # tau_paper - J^T(y) b_hat
         self.last_tau_command = tau_cmd
-        a = tau_cmd / self.tau_max
-        if self.config.saturation == "scale":
-            a = a / np.maximum(1.0, np.abs(a).max(axis=1, keepdims=True))
-        a = np.clip(a, -1.0, 1.0).astype(np.float32)
+        a = self.paper.saturate(tau_cmd)
         new_state = np.empty_like(st)
         new_state[:, X] = st[:, X]
         new_state[:, Y_PREV] = y

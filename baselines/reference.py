@@ -329,6 +329,33 @@ class ReferencePolicy:
         st[:, 12:] = init_state(y)
         return st
 
+    def reference_signals(
+        self, obs: np.ndarray, psi_hat: np.ndarray, ref_state: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(eta_d, eta_d_dot, eta_d_ddot, next reference-model state)`` (SI, (N, 3) each) from observations.
+
+        Observed mode: the observed reference and (trajectory envs) its observed derivatives, the heading
+        unwrapped against ``psi_hat``; otherwise the reference model advanced from ``ref_state``.
+        """
+        n = obs.shape[0]
+        r = np.empty((n, 3))
+        r[:, :2] = obs[:, 4:6]
+        r[:, 2] = np.arctan2(obs[:, 7], obs[:, 6])
+        if self.reference is not None:
+            return self.reference.step(ref_state, r)
+        eta_d = r.copy()
+        eta_d[:, 2] = unwrap_to(r[:, 2], psi_hat)
+        if self.reference_mode == "trajectory":
+            return eta_d, obs[:, 8:11].copy(), obs[:, 11:14].copy(), ref_state
+        return eta_d, np.zeros((n, 3)), np.zeros((n, 3)), ref_state
+
+    def saturate(self, tau_cmd: np.ndarray) -> np.ndarray:
+        """Normalised action (N, 3) float32 from the commanded force [N, N, N m] (``config.saturation``)."""
+        a = tau_cmd / self.tau_max
+        if self.config.saturation == "scale":
+            a = a / np.maximum(1.0, np.abs(a).max(axis=1, keepdims=True))
+        return np.clip(a, -1.0, 1.0).astype(np.float32)
+
     def predict(
         self,
         observation: np.ndarray,
@@ -342,7 +369,6 @@ class ReferencePolicy:
         """
         del deterministic
         obs, y, st, start, single = batch_inputs(observation, state, episode_start, STATE_SIZE)
-        n = obs.shape[0]
         if st is None:
             st = self.initial_state(obs)
         else:
@@ -357,30 +383,14 @@ class ReferencePolicy:
         x_hat = st[:, :6]
         y[:, 2] = unwrap_to(y[:, 2], x_hat[:, 2])
 
-        # reference
-        r = np.empty((n, 3))
-        r[:, :2] = obs[:, 4:6]
-        r[:, 2] = np.arctan2(obs[:, 7], obs[:, 6])
-        if self.reference is None:
-            eta_d = r.copy()
-            eta_d[:, 2] = unwrap_to(r[:, 2], x_hat[:, 2])
-            if self.reference_mode == "trajectory":
-                eta_d_dot, eta_d_ddot = obs[:, 8:11].copy(), obs[:, 11:14].copy()
-            else:
-                eta_d_dot, eta_d_ddot = np.zeros((n, 3)), np.zeros((n, 3))
-            ref_next = st[:, 12:]
-        else:
-            eta_d, eta_d_dot, eta_d_ddot, ref_next = self.reference.step(st[:, 12:], r)
+        eta_d, eta_d_dot, eta_d_ddot, ref_next = self.reference_signals(obs, x_hat[:, 2], st[:, 12:])
 
         if self.backend == "numba":
             tau_cmd = self.compiled.tau(x_hat, y, eta_d, eta_d_dot, eta_d_ddot)  # (45)
         else:
             tau_cmd = self.controller.tau(x_hat[:, :3], x_hat[:, 3:], y, eta_d, eta_d_dot, eta_d_ddot)  # (45)
         self.last_tau_command = tau_cmd
-        a = tau_cmd / self.tau_max
-        if self.config.saturation == "scale":
-            a = a / np.maximum(1.0, np.abs(a).max(axis=1, keepdims=True))
-        a = np.clip(a, -1.0, 1.0).astype(np.float32)
+        a = self.saturate(tau_cmd)
         tau_applied = a.astype(np.float64) * self.tau_max
         new_state = np.empty_like(st)
         new_state[:, :6] = x_hat
