@@ -41,6 +41,10 @@ NEW_RECIPES = {
     "recurrentppo_dr_extended.yml": "recurrentppo",
     "sac_dr_extended.yml": "sac",
     "td3_dr_extended.yml": "td3",
+    "ppo_dr_residual.yml": "ppo",
+    "sac_dr_residual.yml": "sac",
+    "td3_dr_residual.yml": "td3",
+    "recurrentppo_dr_residual.yml": "recurrentppo",
 }
 TINY = {"n_envs": 2, "n_timesteps": 128, "eval_freq": 0, "checkpoint_freq": 128, "max_episode_steps": 60}
 ON_POLICY = {"n_steps": 64, "batch_size": 64, "n_epochs": 1}

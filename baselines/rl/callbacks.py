@@ -14,7 +14,7 @@ from typing import Any
 from stable_baselines3.common.callbacks import BaseCallback
 
 from baselines.rl.envs import eval_seeds, evaluate, find_vecnormalize
-from baselines.rl.policy import ObsSpec, SB3Policy
+from baselines.rl.policy import SB3Policy, spec_from_hyperparams
 
 EVAL_HEADER = "timesteps,mean_return,std_return,wall_time\n"
 EPISODE_HEADER = "timesteps,return,length,wall_time\n"
@@ -33,9 +33,10 @@ def save_model(model: Any, run_dir: Path) -> None:
 
 class RunCallback(BaseCallback):
     """Training-episode log (``train_episodes.csv``), evaluation every ``eval_freq`` steps (``evaluations.csv``,
-    ``best_model.zip``), checkpoints every ``checkpoint_freq`` steps. ``on_eval(timesteps, mean_return)`` is
-    called after each evaluation, once ``model.zip`` holds the evaluated model (so a run stopped there by a
-    scheduler leaves a loadable folder)."""
+    ``best_model.zip``), checkpoints every ``checkpoint_freq`` steps, and a stop once ``max_wall_time`` seconds
+    have passed since ``t0_wall`` (the run is then finalised like a finished one). ``on_eval(timesteps,
+    mean_return)`` is called after each evaluation, once ``model.zip`` holds the evaluated model (so a run stopped
+    there by a scheduler leaves a loadable folder)."""
 
     def __init__(self, run_dir: Path, env_id: str, hp: Mapping[str, Any], algo: str, t0_wall: float,
                  on_eval: Callable[[int, float], None] | None = None) -> None:
@@ -46,6 +47,8 @@ class RunCallback(BaseCallback):
         self.next_ckpt: float = 0
         self.best = -math.inf
         self.last_eval_t = -1
+        self.max_wall_time = hp.get("max_wall_time")
+        self.wall_stop = False  # learning was stopped by ``max_wall_time``
         self.ep_file = run_dir / "train_episodes.csv"
         self.eval_file = run_dir / "evaluations.csv"
 
@@ -79,13 +82,16 @@ class RunCallback(BaseCallback):
         if self.num_timesteps >= self.next_ckpt:
             self.next_ckpt += int(self.hp["checkpoint_freq"])
             save_model(self.model, self.run_dir)
+        if self.max_wall_time is not None and time.time() - self.t0 >= float(self.max_wall_time):
+            self.wall_stop = True  # equal-wall-clock budgets: stop here; train() finalises the run
+            return False
         return True
 
     def run_eval(self) -> float:
         """One deterministic evaluation on the evaluation seeds; saves the best model; returns the mean return."""
         hp = self.hp
         venv = self.model.get_env()
-        spec = ObsSpec(hp["observation"], hp["features"], hp["n_stack"], hp["stack_stride"])
+        spec = spec_from_hyperparams(hp)
         pol = SB3Policy.from_model(self.model, self.algo, spec, venv.get_attr("vessel")[0], venv.get_attr("dt")[0],
                                    find_vecnormalize(venv))
         ret = evaluate(pol, self.env_id, hp, eval_seeds(hp))

@@ -44,14 +44,14 @@ def make_train_env(env_id: str, hp: Mapping[str, Any], seed: int, norm_path: Pat
     (sub-env i: seed + i); ``norm_path`` restores saved normalisation statistics (resume)."""
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from baselines.rl.policy import ObsSpec, PipelineVecEnv, make_pipeline
+    from baselines.rl.policy import PipelineVecEnv, make_pipeline, spec_from_hyperparams
     from baselines.rl.randomization import make_randomized_env
     from dp_gym.sb3 import DPSB3VecEnv
 
     base = make_randomized_env(env_id, hp) or DPSB3VecEnv(  # the recipe's randomization block, if any
         hp["n_envs"], env_id=env_id, config=dict(hp["env_kwargs"] or {}), max_episode_steps=hp["max_episode_steps"],
         with_info=False)
-    spec = ObsSpec(hp["observation"], hp["features"], hp["n_stack"], hp["stack_stride"])
+    spec = spec_from_hyperparams(hp)
     pipeline = make_pipeline(spec, base.vessel, base.dt, base.config)
     venv = PipelineVecEnv(VecMonitor(base), pipeline, hp["action_rate_penalty"])
     venv.seed(seed)

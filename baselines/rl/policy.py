@@ -42,6 +42,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -52,6 +53,7 @@ from baselines.reference import load_config
 from baselines.rl.algos import ALGOS
 from baselines.rl.features import EXTENDED_VARIANTS, check_spec
 from baselines.rl.features import make_pipeline as _make_variant_pipeline
+from baselines.rl.residual import ResidualPipeline, check_residual
 from dp_gym.envs.config import DPEnvConfig
 from dp_gym.envs.observation import OBS_DIM, SLICES, as_batch, split
 from dp_gym.estimators.nonlinear import TIMINGS, NonlinearObserver
@@ -73,8 +75,12 @@ class ObsSpec:
     n_stack: int = 1
     stack_stride: int = 1
     observer_timing: str = "midpoint"
+    residual: str = "none"
+    residual_scale: float = 0.3
 
     def __post_init__(self) -> None:
+        check_residual(self.residual, self.residual_scale)
+        object.__setattr__(self, "residual_scale", float(self.residual_scale))
         if self.observer_timing not in TIMINGS:
             raise ValueError(f"observer_timing must be one of {list(TIMINGS)}, got {self.observer_timing!r}")
         if self.variant not in VARIANTS:
@@ -207,9 +213,20 @@ class ObsPipeline:
         return st
 
 
+def command(pipeline: Any, state: np.ndarray, actions: np.ndarray) -> np.ndarray:
+    """The action applied to the env for the network's ``actions`` (N, 3): the pipeline's ``command`` (a
+    residual pipeline adds its base controller's action), else ``clip(actions, -1, 1)``; float32."""
+    if hasattr(pipeline, "command"):
+        return pipeline.command(state, actions)
+    return np.clip(np.asarray(actions, dtype=np.float32).reshape(-1, 3), -1.0, 1.0)
+
+
 def make_pipeline(spec: ObsSpec, vessel: Any, dt: float, env_config: Any = None) -> Any:
     """The pipeline of ``spec`` (:class:`ObsPipeline`, or one of :mod:`baselines.rl.features`); ``env_config``: the
-    env's config (the extended observer's wave filter reads its wave period)."""
+    env's config (the extended observer's wave filter reads its wave period; a residual base its reference type)."""
+    if spec.residual != "none":
+        inner = make_pipeline(dataclasses.replace(spec, residual="none"), vessel, dt, env_config)
+        return ResidualPipeline(inner, vessel, dt, spec.residual_scale, env_config)
     if spec.variant in EXTENDED_VARIANTS:
         return _make_variant_pipeline(spec, vessel, dt, ObsPipeline, env_config)
     return ObsPipeline(spec, vessel, dt)
@@ -248,12 +265,13 @@ class PipelineVecEnv(_vec_env_wrapper_base()):  # type: ignore[misc]
 
     def step_async(self, actions: np.ndarray) -> None:
         assert self._state is not None and self._raw is not None
+        applied = command(self.pipeline, self._state, actions)
         self._state = self.pipeline.act(self._state, self._raw, actions)
-        if self.action_rate_penalty:
-            a = np.clip(np.asarray(actions, dtype=np.float64).reshape(-1, 3), -1.0, 1.0)
+        if self.action_rate_penalty:  # on the applied action (what the benchmark's variation term charges)
+            a = applied.astype(np.float64)
             self._action_rate = np.abs(a - self._last_action).sum(axis=1)
             self._last_action = a
-        self.venv.step_async(actions)
+        self.venv.step_async(applied)
 
     def step_wait(self):
         raw, rew, dones, infos = self.venv.step_wait()
@@ -273,6 +291,12 @@ class PipelineVecEnv(_vec_env_wrapper_base()):  # type: ignore[misc]
 
 
 # --- inference --------------------------------------------------------------------------------
+
+
+def spec_from_hyperparams(hp: Mapping[str, Any]) -> ObsSpec:
+    """The observation / residual spec of a resolved recipe (the one place a recipe's keys become an ObsSpec)."""
+    return ObsSpec(hp["observation"], hp["features"], hp["n_stack"], hp["stack_stride"],
+                   residual=hp.get("residual", "none"), residual_scale=hp.get("residual_scale", 0.3))
 
 
 def spec_from_run_config(cfg: dict[str, Any]) -> ObsSpec:
@@ -397,9 +421,10 @@ class SB3Policy(BatchedPolicy):
             actions, _ = self.model.predict(x, deterministic=args.deterministic)
             new_lstm = np.zeros((n, 0))
         actions = np.clip(np.asarray(actions, dtype=np.float32).reshape(n, 3), -1.0, 1.0)
+        applied = command(self.pipeline, pst, actions)
         pst = self.pipeline.act(pst, obs, actions)
         new_state = np.concatenate([pst, new_lstm.reshape(n, -1).astype(np.float64)], axis=1)
-        return actions, new_state
+        return applied, new_state
 
 
 def load_policy(path: str, env: Any, **kwargs: Any) -> SB3Policy:
@@ -410,5 +435,5 @@ def load_policy(path: str, env: Any, **kwargs: Any) -> SB3Policy:
     return SB3Policy.from_env(env, path=path, **kwargs)
 
 
-__all__ = ["FEATURES", "VARIANTS", "ObsPipeline", "ObsSpec", "PipelineVecEnv", "SB3Policy", "load_policy",
-           "make_pipeline", "read_run_config", "spec_from_run_config"]
+__all__ = ["FEATURES", "VARIANTS", "ObsPipeline", "ObsSpec", "PipelineVecEnv", "SB3Policy", "command", "load_policy",
+           "make_pipeline", "read_run_config", "spec_from_hyperparams", "spec_from_run_config"]

@@ -42,7 +42,9 @@ one network from the budget of one, and 13 of the 14 scenarios are the supply ve
 
 Context columns: the VecEnv returns the env's 14-dim observation plus :data:`CONTEXT_DIM` columns of per-episode
 constants the operator knows and a model-based observer is designed with (the wave peak frequency
-``w0 = 2 pi / T_p`` [rad/s], 0 without waves: the extended baseline reads it from the env config too). Feature
+``w0 = 2 pi / T_p`` [rad/s], 0 without waves: the extended baseline reads it from the env config too; whether
+the reference is a trajectory, which the residual's base controller needs as the benchmark's reference policy
+reads it from the env config: :data:`CONTEXT`). Feature
 pipelines (:mod:`baselines.rl.features`) read them from the observation when present, else from the env config.
 
 Seeds: every draw comes from the VecEnv's generator (:meth:`RandomizedVecEnv.seed`); the per-episode env seed is
@@ -62,8 +64,10 @@ import numpy as np
 
 TRAIN_SEED_LIMIT = 900_000
 """Per-episode env seeds are drawn from ``[0, TRAIN_SEED_LIMIT)`` (disjoint from every evaluation seed)."""
-CONTEXT_DIM = 1
-"""Extra observation columns appended by :class:`RandomizedVecEnv`: ``[w0]`` (wave peak frequency, 0: none)."""
+CONTEXT = ("w0", "trajectory")
+"""Extra observation columns appended by :class:`RandomizedVecEnv`, in order: ``w0`` (wave peak frequency
+[rad/s], 0: none), ``trajectory`` (1.0 when the episode's reference is the env's trajectory, else 0.0)."""
+CONTEXT_DIM = len(CONTEXT)
 REFERENCE_KINDS = ("hold", "jumps", "aggressive", "tracking")
 _DEG = math.pi / 180.0
 
@@ -307,7 +311,8 @@ class RandomizedVecEnv(_vec_env_base()):  # type: ignore[misc]
         if self._envs[i] is not None:
             self._envs[i].close()
         self._envs[i], self.episode_configs[i] = env, cfg
-        self._ctx[i, 0] = wave_frequency(cfg)
+        self._ctx[i, CONTEXT.index("w0")] = wave_frequency(cfg)
+        self._ctx[i, CONTEXT.index("trajectory")] = float(str(cfg.reference) == "trajectory")
         return np.concatenate([obs[0], self._ctx[i]])
 
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
@@ -380,5 +385,5 @@ def make_randomized_env(env_id: str, hp: Mapping[str, Any]) -> RandomizedVecEnv 
     return RandomizedVecEnv(int(hp["n_envs"]), base, rnd, int(steps))
 
 
-__all__ = ["CONTEXT_DIM", "REFERENCE_KINDS", "TRAIN_SEED_LIMIT", "RandomizedVecEnv", "Randomization",
+__all__ = ["CONTEXT", "CONTEXT_DIM", "REFERENCE_KINDS", "TRAIN_SEED_LIMIT", "RandomizedVecEnv", "Randomization",
            "make_randomized_env", "parse_randomization", "wave_frequency"]

@@ -75,6 +75,9 @@ PROJECT_KEYS: dict[str, Any] = {
     "checkpoint_freq": 100_000,  # environment steps between checkpoints of model + normalisation
     "eval_anchors": True,  # evaluate the reference / zero controllers once for the learning-curve plot
     "randomization": None,  # domain randomisation block (baselines.rl.randomization); None: the env id as is
+    "residual": "none",  # none | reference: the applied action is the reference policy's + residual_scale * net
+    "residual_scale": 0.3,  # (0, 2]: bound of the residual per normalised thrust axis (baselines.rl.residual)
+    "max_wall_time": None,  # seconds of training after which learning stops and the run is finalised; None: off
 }
 RUN_KEYS: dict[str, Any] = {**ZOO_KEYS, **PROJECT_KEYS}
 # rl_zoo3 keys that dp-gym train does not implement (refused by name rather than ignored)
@@ -279,6 +282,9 @@ def check_hyperparams(algo: str, hp: Mapping[str, Any], where: str = "config") -
             raise ConfigError(f"{where}: {k} must be in (0, 1], got {hp[k]!r}")
     if _number("action_rate_penalty", hp["action_rate_penalty"], where) < 0:
         raise ConfigError(f"{where}: action_rate_penalty must be >= 0, got {hp['action_rate_penalty']!r}")
+    if hp["max_wall_time"] is not None and _number("max_wall_time", hp["max_wall_time"], where) <= 0:
+        raise ConfigError(f"{where}: max_wall_time must be a number of seconds > 0 or null, "
+                          f"got {hp['max_wall_time']!r}")
     if not isinstance(hp["eval_anchors"], bool):
         raise ConfigError(f"{where}: eval_anchors must be true or false, got {hp['eval_anchors']!r}")
     if not isinstance(hp["policy"], str):
@@ -305,10 +311,10 @@ def check_hyperparams(algo: str, hp: Mapping[str, Any], where: str = "config") -
     _check_algo_types(algo, hp, params, where)
     if "policy_kwargs" in hp:
         policy_kwargs(hp["policy_kwargs"])
-    from baselines.rl.policy import ObsSpec
+    from baselines.rl.policy import spec_from_hyperparams
 
     try:
-        ObsSpec(hp["observation"], hp["features"], hp["n_stack"], hp["stack_stride"])
+        spec_from_hyperparams(hp)
     except (ValueError, TypeError) as exc:
         raise ConfigError(f"{where}: {exc}") from None
     from baselines.rl.randomization import parse_randomization

@@ -25,6 +25,7 @@ from baselines.rl.envs import (
     eval_seeds,
     make_train_env,
 )
+from baselines.rl.policy import spec_from_hyperparams
 from baselines.rl.recipe import (
     ALGOS,
     ConfigError,
@@ -90,9 +91,7 @@ def _new_run(algo: str, env_id: str, config: str | Path | None, overrides: Mappi
         "seed": int(seed),
         "config_file": str(recipe_file(algo, config)),
         "hyperparams": jsonable(hp),
-        "observation": {"variant": hp["observation"], "features": hp["features"],
-                        "n_stack": hp["n_stack"], "stack_stride": hp["stack_stride"],
-                        "observer_timing": "midpoint"},  # absent in older runs: "predictor_v0"
+        "observation": spec_from_hyperparams(hp).to_dict(),  # observer_timing absent in older runs: "predictor_v0"
         "env_config": env_config(env_id, hp["env_kwargs"]).to_dict(),
         "eval_seeds": eval_seeds(hp),
         "eval_episode_steps": episode_steps(env_id, hp),
@@ -174,7 +173,8 @@ def train(
     if remaining > 0 and int(hp["eval_freq"]) > 0 and cb.last_eval_t != int(model.num_timesteps):
         cb.init_callback(model)
         cb.run_eval()
-    info = {"num_timesteps": int(model.num_timesteps), "wall_time_s": round(time.time() - t0, 1)}
+    info = {"num_timesteps": int(model.num_timesteps), "wall_time_s": round(time.time() - t0, 1),
+            "stopped_by": "max_wall_time" if cb.wall_stop else "n_timesteps"}
     prev = json.loads(timing_path.read_text()) if timing_path.exists() else {"sessions": []}
     prev["sessions"].append(info)
     prev["total_wall_time_s"] = round(sum(s["wall_time_s"] for s in prev["sessions"]), 1)

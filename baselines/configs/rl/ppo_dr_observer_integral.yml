@@ -1,21 +1,24 @@
-# Ablation of ppo_dr_extended.yml: the paper's observer plus integral-of-error features (baselines/rl/features.py)
-# instead of the extended observer; everything else identical.
+# Pure PPO (no base controller) on the paper's observer plus integral-of-error features (baselines/rl/features.py),
+# with the randomisation of ppo_dr_extended.yml and a watch radius of 80 m (above the largest randomised jump; the
+# 25 m radius of the first runs ended half the training episodes). Budget: max_wall_time per seed, as the residual
+# recipes (n_timesteps is not reached); the learning rate is constant (a linear schedule would key on n_timesteps).
 # Layout (rl_zoo3 env-id blocks + the `dp_gym:` block of project keys): see ppo.yml.
 default:
-  n_timesteps: 500000
+  n_timesteps: 20000000
   n_envs: 16
   policy: MlpPolicy
   env_kwargs:
     position_scale: 1.5
     heading_scale: 0.026
     reward_weights: [0.5, 0.4, 0.1]
+    watch_radius: 80.0
   normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0}
   n_steps: 256
   batch_size: 512
   n_epochs: 10
   gamma: 0.997
   gae_lambda: 0.95
-  learning_rate: lin_3.0e-4
+  learning_rate: 3.0e-4
   clip_range: 0.2
   ent_coef: 0.0
   max_grad_norm: 0.5
@@ -25,6 +28,7 @@ dp_gym:
     observation: observer_integral
     features: reference
     action_rate_penalty: 0.05
+    max_wall_time: 420
     max_episode_steps: 3000
     randomization:
       reference: {hold: 0.4, jumps: 0.35, aggressive: 0.1, tracking: 0.15}

@@ -1,0 +1,125 @@
+"""Residual policies: the paper's controller plus a learned, bounded correction.
+
+Residual policy learning (Silver et al. 2018, *Residual Policy Learning*; Johannink et al. 2019, *Residual
+Reinforcement Learning for Robot Control*): the applied action is the base controller's action plus a scaled
+network output,
+
+    a_k = clip(a_base,k + s * clip(a_net,k, -1, 1), -1, 1)      [-] (normalised thrust, tau = a * tau_max)
+
+with ``a_base`` the reference policy (:class:`baselines.reference.ReferencePolicy`: the paper's observer (10)-(11)
+and backstepping law (28)-(50), configs/reference_paper.toml) and ``s`` the ``residual_scale`` (0.3: the network
+can move each thrust axis by at most 30 % of its limit). A network that outputs zero is the reference policy
+exactly; learning has to earn every difference. The base's observer is fed the thrust actually applied (its
+``TAU_PREV`` slot is overwritten with ``a_k tau_max``), so the certainty-equivalence model stays consistent.
+
+Features: the inner pipeline's (any observation variant of :mod:`baselines.rl.policy`) followed by ``a_base``
+(3): the network sees what the law is about to do. State per row: ``[inner state | base state (21) | a_base (3)]``
+(float64).
+
+The base runs with the set-point filter or on the observed trajectory as the env's reference (``config.reference``
+"setpoint" / "trajectory", like the benchmark's reference policy); training episodes of a randomised VecEnv say
+which in their context column ``trajectory`` (:data:`baselines.rl.randomization.CONTEXT`); without that column
+the env config given at construction decides.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import numpy as np
+
+from baselines.design_check import DesignWarning
+from baselines.reference import ReferencePolicy
+from baselines.reference_loop import STATE_SIZE as BASE_STATE_SIZE
+from baselines.reference_loop import TAU_PREV
+from baselines.rl.randomization import CONTEXT
+from dp_gym.envs.observation import OBS_DIM
+
+RESIDUAL_BASES = ("none", "reference")
+"""Allowed ``residual`` values: ``none`` (the network's action is applied) or ``reference`` (this module)."""
+TRAJECTORY_COLUMN = OBS_DIM + CONTEXT.index("trajectory")
+"""The column of the ``trajectory`` context flag in a randomised training VecEnv's observation."""
+
+
+def check_residual(base: str, scale: float) -> None:
+    """Refuse a residual spec by name (``residual`` in :data:`RESIDUAL_BASES`, ``residual_scale`` in (0, 2])."""
+    if base not in RESIDUAL_BASES:
+        raise ValueError(f"residual must be one of {list(RESIDUAL_BASES)}, got {base!r}")
+    s = float(scale)
+    if not np.isfinite(s) or not 0.0 < s <= 2.0:
+        raise ValueError(f"residual_scale must be in (0, 2], got {scale!r}")
+
+
+class ResidualPipeline:
+    """``inner`` features + the reference policy's action; :meth:`command` composes the applied action."""
+
+    def __init__(self, inner: Any, vessel: Any, dt: float, scale: float, env_config: Any = None) -> None:
+        self.inner = inner
+        self.scale = float(scale)
+        self.tau_max = np.asarray(vessel.tau_max, dtype=np.float64)
+        with warnings.catch_warnings():  # the reference's design report: the benchmark's reference prints it
+            warnings.simplefilter("ignore", DesignWarning)
+            self.bases = {mode: ReferencePolicy(vessel, self.tau_max, dt, reference_mode=mode)
+                          for mode in ("setpoint", "trajectory")}
+        self.default_trajectory = env_config is not None and str(getattr(env_config, "reference", "")) == "trajectory"
+        self.P = int(inner.state_size)
+        self.B = slice(self.P, self.P + BASE_STATE_SIZE)
+        self.A = slice(self.B.stop, self.B.stop + 3)
+        self.state_size = self.A.stop
+        self.feature_dim = int(inner.feature_dim) + 3
+
+    def _trajectory_rows(self, obs: np.ndarray) -> np.ndarray:
+        if obs.shape[1] == OBS_DIM + len(CONTEXT):  # a randomised training VecEnv's context columns
+            return obs[:, TRAJECTORY_COLUMN] > 0.5
+        return np.full(obs.shape[0], self.default_trajectory)
+
+    def _base(self, obs: np.ndarray, base_state: np.ndarray | None, start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n = obs.shape[0]
+        a = np.empty((n, 3))
+        st = np.empty((n, BASE_STATE_SIZE))
+        traj = self._trajectory_rows(obs)
+        for mode, rows in (("setpoint", ~traj), ("trajectory", traj)):
+            if rows.any():
+                s_in = None if base_state is None else base_state[rows]
+                a[rows], st[rows] = self.bases[mode].predict(obs[rows, :OBS_DIM], s_in, start[rows])
+        return a, st
+
+    def initial_state(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.atleast_2d(np.asarray(obs, dtype=np.float64))
+        _, st = self.observe(obs, None)
+        return st
+
+    def observe(self, obs: np.ndarray, state: np.ndarray | None,
+                episode_start: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Features (N, feature_dim) float32 and the new state (the base policy has acted on ``obs``)."""
+        obs = np.atleast_2d(np.asarray(obs, dtype=np.float64))
+        n = obs.shape[0]
+        if state is None:
+            start = np.ones(n, bool)
+            feats, inner_st = self.inner.observe(obs, None)
+            a_base, base_st = self._base(obs, None, start)
+        else:
+            st_in = np.asarray(state, dtype=np.float64).reshape(n, self.state_size)
+            start = np.zeros(n, bool) if episode_start is None else np.asarray(episode_start, bool).reshape(n)
+            feats, inner_st = self.inner.observe(obs, st_in[:, : self.P], start)
+            a_base, base_st = self._base(obs, st_in[:, self.B], start)
+        st = np.concatenate([inner_st, base_st, a_base], axis=1)
+        return np.concatenate([feats, a_base.astype(np.float32)], axis=1), st
+
+    def command(self, state: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """The applied action ``clip(a_base + s clip(a_net, -1, 1), -1, 1)`` (N, 3) float32."""
+        a_net = np.clip(np.asarray(actions, dtype=np.float64).reshape(-1, 3), -1.0, 1.0)
+        return np.clip(np.asarray(state)[:, self.A] + self.scale * a_net, -1.0, 1.0).astype(np.float32)
+
+    def act(self, state: np.ndarray, obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """Record the applied action (:meth:`command` of the network's ``actions``) in the base observer's
+        thrust slot and advance the inner pipeline with it."""
+        st = np.array(state, dtype=np.float64)
+        applied = self.command(st, actions).astype(np.float64)
+        st[:, self.B.start + TAU_PREV.start : self.B.start + TAU_PREV.stop] = applied * self.tau_max
+        st[:, : self.P] = self.inner.act(st[:, : self.P], obs, applied)
+        return st
+
+
+__all__ = ["RESIDUAL_BASES", "TRAJECTORY_COLUMN", "ResidualPipeline", "check_residual"]
