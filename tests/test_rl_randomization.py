@@ -17,6 +17,8 @@ import dp_gym  # noqa: F401
 from baselines.rl import features
 from baselines.rl.policy import ObsPipeline, ObsSpec, PipelineVecEnv, SB3Policy, make_pipeline
 from baselines.rl.randomization import (
+    CONTEXT,
+    CONTEXT_DIM,
     TRAIN_SEED_LIMIT,
     Randomization,
     RandomizedVecEnv,
@@ -123,10 +125,12 @@ def _rollout(env: RandomizedVecEnv, seed: int, steps: int) -> tuple[np.ndarray, 
     for _ in range(steps):
         env.step_async(a)
         o, r, d, infos = env.step_wait()
-        assert r.dtype == np.float32 and o.shape == (env.num_envs, 15)
+        assert r.dtype == np.float32 and o.shape == (env.num_envs, 14 + CONTEXT_DIM)
         for i in np.flatnonzero(d):
-            assert infos[i]["terminal_observation"].shape == (15,) and infos[i]["TimeLimit.truncated"]
-            assert o[i, 14] == pytest.approx(wave_frequency(env.episode_configs[i]))
+            assert infos[i]["terminal_observation"].shape == (14 + CONTEXT_DIM,) and infos[i]["TimeLimit.truncated"]
+            cfg = env.episode_configs[i]
+            assert o[i, 14 + CONTEXT.index("w0")] == pytest.approx(wave_frequency(cfg))
+            assert o[i, 14 + CONTEXT.index("trajectory")] == float(cfg.reference == "trajectory")
         n_done += int(d.sum())
         obs.append(o)
     return np.stack(obs), n_done
