@@ -3,6 +3,7 @@ results that do not depend on the backend."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -185,6 +186,10 @@ def test_sigkill_of_the_parent_leaves_no_worker_alive(tmp_path: Path) -> None:
     (["--policies", "reference=h_good"], "reserved"),
     (["--address", "127.0.0.1:6379"], "--address"),
     (["--backend", "slurm"], "--backend"),
+    (["--groups", "g"], "NAME=PATTERN"),
+    (["--groups", "g=nomatch*"], "matches no policy label"),
+    (["--groups", "g=reference", "g=reference"], "given twice"),
+    (["--groups", "a__b=reference"], "policy label"),
 ])
 def test_cli_refuses_bad_arguments_before_writing(tmp_path: Path, capsys: pytest.CaptureFixture[str],
                                                   args: list[str], named: str) -> None:
@@ -245,3 +250,26 @@ def test_a_foreign_baselines_package_is_named(monkeypatch: pytest.MonkeyPatch) -
     monkeypatch.delattr(baselines, "DP_GYM_BASELINES")
     with pytest.raises(ImportError, match="OpenAI"):
         policies.import_attr("baselines.zero:ZeroThrustPolicy")
+
+
+def test_cli_groups_pool_members_into_their_own_table(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``--groups``: one recipe, a policy per training seed; the pooled table equals the bootstrap of the
+    members' paired scores, and a one-member group is that member's own cell."""
+    out = tmp_path / "run"
+    code = cli.main(["--scenarios", "tiny_hardening", "--policies", "g_s0=h_good", "g_s1=h_good", "zero",
+                     "--groups", "g=g_s*", "z=zero", "--seeds", "3", "--out", str(out), "--no-plots",
+                     "--no-progress", "--n-boot", "200"])
+    printed = capsys.readouterr().out
+    assert code == 0 and "Pooled over training seeds" in printed and "| g (n=2) |" in printed
+    summary = json.loads((out / "summary.json").read_text())
+    groups = {(g["group"], g["scenario"]): g for g in summary["groups"]}
+    assert groups[("g", "all")]["members"] == 2 and groups[("g", "tiny_hardening")]["n"] == 6
+    cell = {(c["policy"], c["scenario"]): c for c in summary["cells"]}
+    assert groups[("z", "tiny_hardening")]["score"] == pytest.approx(cell[("zero", "tiny_hardening")]["score"])
+    from dp_gym.benchmark.stats import iqm
+
+    episodes_json = json.loads((out / "episodes.json").read_text())
+    member_scores = [r["score"] for r in episodes_json if r["policy"] in ("g_s0", "g_s1")]
+    assert len(member_scores) == 6
+    assert groups[("g", "tiny_hardening")]["score"] == pytest.approx(iqm(member_scores))
+    assert json.loads((out / "config.json").read_text())["groups"] == {"g": ["g_s0", "g_s1"], "z": ["zero"]}

@@ -217,3 +217,35 @@ def test_performance_profile_counts() -> None:
     np.testing.assert_allclose(prof["fraction"], [1.0, 0.75, 0.5, 0.25, 0.0])
     assert np.all(prof["low"] <= prof["fraction"]) and np.all(prof["fraction"] <= prof["high"])
     assert np.all(np.diff(prof["fraction"]) <= 0)  # non-increasing in tau
+
+
+def test_seed_pooled_bootstrap_closed_forms() -> None:
+    # one member: the pooled IQM is the paired bootstrap's estimate, and the replicates are the same draws' kind
+    g = np.arange(20.0)[:, None]
+    one = st.seed_pooled_bootstrap([g], n_boot=500, seed=1)
+    assert one["estimate"] == pytest.approx(st.paired_bootstrap([g], n_boot=500)["estimate"][0])
+    assert one["members"] == 1 and one["low"] <= one["estimate"] <= one["high"]
+    # every member identical: resampling members changes nothing, so the interval is the evaluation-seed one
+    same = st.seed_pooled_bootstrap([np.repeat(g, 5, axis=1)], n_boot=500, seed=1)
+    assert same["estimate"] == pytest.approx(one["estimate"])
+    # members that differ by a constant offset but share the seed-to-seed variation: the training-seed
+    # variation now enters; with no evaluation-seed variation at all, only it does
+    flat = np.tile(np.array([0.0, 10.0, 20.0, 30.0, 40.0]), (8, 1))  # (8 seeds, 5 members), IQM of all = 20
+    out = st.seed_pooled_bootstrap({"a": flat, "b": flat}, n_boot=2000, seed=0)
+    assert out["estimate"] == 20.0 and out["low"] < 20.0 < out["high"]
+    assert st.seed_pooled_bootstrap({"a": flat[:, :1]}, n_boot=200)["high"] == 0.0  # one member, constant
+    with pytest.raises(ValueError, match="same M"):
+        st.seed_pooled_bootstrap([np.ones((3, 2)), np.ones((3, 3))])
+    with pytest.raises(ValueError, match="NaN"):
+        st.seed_pooled_bootstrap([np.array([[np.nan, 1.0]])])
+
+
+def test_seed_pooled_interval_covers_a_known_mean() -> None:
+    # scores = training-seed effect N(0, 10) + evaluation noise N(0, 10), true mean 100 (IQM = mean: symmetric)
+    rng = np.random.default_rng(3)
+    hits = 0
+    for _ in range(120):
+        g = 100 + rng.normal(0, 10, (1, 5)) + rng.normal(0, 10, (10, 5))
+        out = st.seed_pooled_bootstrap({"s": g}, n_boot=400, seed=int(rng.integers(1 << 30)))
+        hits += out["low"] <= 100.0 <= out["high"]
+    assert hits / 120 >= 0.75  # a percentile interval over only 5 members under-covers a little, never badly

@@ -16,6 +16,7 @@ interrupted run with the configuration stored in ``DIR``.
 from __future__ import annotations
 
 import argparse
+import fnmatch
 import json
 import os
 import platform
@@ -35,6 +36,7 @@ from dp_gym.benchmark.policies import (
     POLICY_LOADERS,
     REFERENCE_ALIAS,
     PolicySpec,
+    check_label,
     check_policy_spec,
 )
 from dp_gym.benchmark.report import build_report, plot_run
@@ -98,8 +100,33 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--n-boot", type=int_at_least(MIN_BOOT), default=2000,
                    help=f"bootstrap replicates for the intervals (>= {MIN_BOOT}; default 2000)")
+    p.add_argument("--groups", nargs="+", metavar="NAME=PATTERN", default=None,
+                   help="pool policies into a group (one recipe, one policy per training seed): PATTERN is a "
+                        "glob over the policy labels (ppo_s*) or a comma list; adds the pooled table")
     p.add_argument("--list", action="store_true", help="list scenarios and policy names and exit")
     return p
+
+
+def resolve_groups(texts: list[str] | None, labels: list[str]) -> dict[str, list[str]]:
+    """``--groups NAME=PATTERN ...`` -> ``{name: member labels}`` (in policy order); every name a valid label,
+    unique, and every pattern matching at least one policy label, else ``ValueError`` naming it."""
+    out: dict[str, list[str]] = {}
+    for text in texts or []:
+        name, eq, pattern = str(text).partition("=")
+        if not eq or not name or not pattern:
+            raise ValueError(f"--groups: {text!r} is not NAME=PATTERN (e.g. ppo=ppo_s*)")
+        try:
+            check_label(name)
+        except ValueError as exc:
+            raise ValueError(f"--groups: {exc}") from None
+        if name in out:
+            raise ValueError(f"--groups: group {name!r} given twice")
+        parts = pattern.split(",")
+        members = [lb for lb in labels if any(fnmatch.fnmatchcase(lb, p) for p in parts)]
+        if not members:
+            raise ValueError(f"--groups {text!r}: matches no policy label (labels: {', '.join(labels)})")
+        out[name] = members
+    return out
 
 
 def _list() -> str:
@@ -193,6 +220,7 @@ def _load_resume(run_dir: Path) -> dict[str, Any]:
         policies = [PolicySpec(p["label"], p["spec"], p.get("kwargs", {})) for p in cfg["policies"]]
         n_seeds = int(cfg["seeds"])
         weights = CostWeights(**cfg.get("cost_weights", {}))
+        groups = {str(k): [str(x) for x in v] for k, v in (cfg.get("groups") or {}).items()}
     except (json.JSONDecodeError, KeyError, TypeError) as exc:
         why = f"{type(exc).__name__}: {exc}"
         raise ValueError(f"--resume {str(run_dir)!r}: {CONFIG_FILE} is malformed ({why})") from None
@@ -201,7 +229,8 @@ def _load_resume(run_dir: Path) -> dict[str, Any]:
             print(f"dp-gym bench: warning: scenario {s.name!r} changed since the run started", file=sys.stderr)
     for ps in policies:
         check_policy_spec(ps.spec)
-    return {"scenarios": scenarios, "policies": policies, "seeds": n_seeds, "weights": weights, "cfg": cfg}
+    return {"scenarios": scenarios, "policies": policies, "seeds": n_seeds, "weights": weights, "cfg": cfg,
+            "groups": groups}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -226,6 +255,7 @@ def main(argv: list[str] | None = None) -> int:
             run_dir = _check_out_dir(args.resume, "--resume", must_exist=True)
             res = _load_resume(run_dir)
             scenarios, policies, n_seeds, weights = res["scenarios"], res["policies"], res["seeds"], res["weights"]
+            groups = res["groups"] if args.groups is None else resolve_groups(args.groups, [p.label for p in policies])
             print(f"dp-gym bench: resuming {run_dir} ({len(read_rows(run_dir))} episodes already recorded)",
                   file=sys.stderr)
         else:
@@ -238,6 +268,7 @@ def main(argv: list[str] | None = None) -> int:
                 except ValueError as exc:
                     raise ValueError(f"--seeds: {exc}") from None
             weights = CostWeights()
+            groups = resolve_groups(args.groups, [p.label for p in policies])
             run_dir = _check_out_dir(args.out or Path("runs") / time.strftime("bench-%Y%m%d-%H%M%S"), "--out",
                                      must_exist=False)
         if args.backend == "ray":
@@ -263,6 +294,7 @@ def main(argv: list[str] | None = None) -> int:
             "timeout": asdict(rule),
             "cost_weights": asdict(weights),
             "n_boot": args.n_boot,
+            "groups": groups,
         })
         _write_json(run_dir / "versions.json", package_versions())
     with (run_dir / "command.txt").open("a") as f:
@@ -280,7 +312,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\ndp-gym bench: interrupted; finish with: dp-gym bench --resume {run_dir}", file=sys.stderr)
         return 130
     elapsed = time.perf_counter() - t0
-    md, summary = build_report(rows, run_dir, n_boot=args.n_boot)
+    md, summary = build_report(rows, run_dir, n_boot=args.n_boot, groups=groups)
     if not args.no_plots:
         try:
             plot_run(run_dir, summary, [p.label for p in policies])

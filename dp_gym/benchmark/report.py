@@ -7,7 +7,10 @@ per-seed scores with a 95 % *paired* bootstrap interval (the same resampled seed
 "all scenarios" line pools every scenario's per-seed scores with a bootstrap stratified by scenario. Beside
 each score: the probability of improvement over the reference ``P(J < J_ref)``, the per-term cost breakdown
 (position, heading, thrust, thrust variation) and the metric IQMs over the successful episodes. The
-zero-thrust policy is an ordinary row (a sanity floor), not an anchor.
+zero-thrust policy is an ordinary row (a sanity floor), not an anchor. *Groups* (``dp-gym bench --groups
+NAME=PATTERN``: one recipe trained with several seeds, one policy per seed) get a table of their own: the IQM
+of the scores pooled over members and evaluation seeds, with the two-level bootstrap of
+:func:`~dp_gym.benchmark.stats.seed_pooled_bootstrap` (training seeds, then evaluation seeds).
 
 matplotlib is imported only by :func:`plot_run` (``pip install dp-gym[plot]``).
 """
@@ -32,6 +35,7 @@ from dp_gym.benchmark.stats import (
     paired_scores,
     performance_profile,
     probability_of_improvement,
+    seed_pooled_bootstrap,
 )
 
 SUMMARY_METRICS: tuple[str, ...] = (
@@ -194,6 +198,36 @@ def summarize_rows(
     return {"cells": cells, "overall": overall, "pairwise": pairwise, "profiles": profiles, "reference": ref}
 
 
+def summarize_groups(
+    rows: Sequence[Mapping[str, Any]], groups: Mapping[str, Sequence[str]], n_boot: int = 2000, seed: int = 0
+) -> list[dict[str, Any]]:
+    """Per group (name -> member policy labels) and scenario, then over all scenarios (``scenario`` ``"all"``):
+    ``members``, ``n`` episodes, ``failed``, ``score``/``score_lo``/``score_hi`` from
+    :func:`~dp_gym.benchmark.stats.seed_pooled_bootstrap` of the scored ``rows``; the aggregate pools the
+    scenarios on which every member has a paired score on the same seeds."""
+    scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
+    out: list[dict[str, Any]] = []
+    for name, members in groups.items():
+        strata: dict[str, np.ndarray] = {}
+        for scn in scenarios:
+            mine = [r for r in rows if r["scenario"] == scn and r["policy"] in members]
+            seeds, grid = _grid(mine, scn, list(members))
+            if not seeds:
+                continue
+            strata[scn] = grid
+            b = seed_pooled_bootstrap([grid], n_boot=n_boot, seed=seed)
+            out.append({"group": name, "scenario": scn, "members": len(members), "n": len(mine),
+                        "failed": sum(1 for r in mine if not _ok(r)), "n_paired": len(seeds) * len(members),
+                        "score": b["estimate"], "score_lo": b["low"], "score_hi": b["high"]})
+        if strata:
+            b = seed_pooled_bootstrap(strata, n_boot=n_boot, seed=seed)
+            mine = [r for r in rows if r["policy"] in members and r["scenario"] in strata]
+            out.append({"group": name, "scenario": "all", "members": len(members), "n": len(mine),
+                        "failed": sum(1 for r in mine if not _ok(r)), "scenarios": len(strata),
+                        "score": b["estimate"], "score_lo": b["low"], "score_hi": b["high"]})
+    return out
+
+
 # --- formatting ---------------------------------------------------------------------------------
 
 
@@ -292,6 +326,7 @@ def markdown_tables(summary: Mapping[str, Any]) -> str:
                 vals.append(f"{_fmt1(d)} [{_fmt1(lo)}, {_fmt1(hi)}]{mark}")
             lines.append(f"| {pa} | " + " | ".join(vals) + " |")
         lines += ["", "`*`: the interval excludes 0 (the difference is resolved at 95 %)."]
+    lines += groups_table(summary.get("groups") or [])
     lines += ["", "## Cost breakdown and metrics (IQM over successful episodes; J = J pos + J hdg + J thrust + "
                   "J var)", ""]
     for scn in scenarios:
@@ -306,6 +341,27 @@ def markdown_tables(summary: Mapping[str, Any]) -> str:
             lines.append(f"| {p} | " + " | ".join(vals) + f" | {c['failed']}/{c['n']} |")
         lines.append("")
     return "\n".join(lines)
+
+
+GROUPS_HEADING = ("## Pooled over training seeds: score, IQM over (training seed x evaluation seed) "
+                  "[95 % two-level bootstrap CI]")
+
+
+def groups_table(groups: Sequence[Mapping[str, Any]]) -> list[str]:
+    """Markdown lines of the group table (none without groups)."""
+    if not groups:
+        return []
+    names = list(dict.fromkeys(g["group"] for g in groups))
+    size = {g["group"]: g["members"] for g in groups}
+    by = {(g["scenario"], g["group"]): g for g in groups}
+    scenarios = [s for s in dict.fromkeys(g["scenario"] for g in groups) if s != "all"]
+    lines = ["", GROUPS_HEADING, "", "| scenario | " + " | ".join(f"{n} (n={size[n]})" for n in names) + " |",
+             "|---|" + "---|" * len(names)]
+    for scn in [*scenarios, "all"]:
+        label = "**all scenarios**" if scn == "all" else scn
+        lines.append(f"| {label} | " + " | ".join(_fmt_score(by[(scn, n)]) if (scn, n) in by else "-" for n in names)
+                     + " |")
+    return lines
 
 
 def write_rows(rows: Sequence[Mapping[str, Any]], run_dir: str | Path) -> None:
@@ -348,11 +404,16 @@ def build_report(
     n_boot: int = 2000,
     seed: int = 0,
     reference_label: str | None = None,
+    groups: Mapping[str, Sequence[str]] | None = None,
 ) -> tuple[str, dict[str, Any]]:
     """Score, summarise and (with ``run_dir``) write every table. Returns ``(markdown, summary)``
-    (:func:`summarize_rows`). The reference is found by :func:`find_reference_label` unless its label is given."""
+    (:func:`summarize_rows`, plus ``summary["groups"]`` from :func:`summarize_groups` when ``groups`` maps
+    group names to member labels). The reference is found by :func:`find_reference_label` unless its label is
+    given."""
     scored, ref = add_scores(rows, reference_label)
     summary = summarize_rows(scored, ref, n_boot=n_boot, seed=seed)
+    if groups:
+        summary["groups"] = summarize_groups(scored, groups, n_boot=n_boot, seed=seed)
     md = markdown_tables(summary)
     if run_dir is not None:
         write_rows(scored, run_dir)

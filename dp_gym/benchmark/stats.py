@@ -60,6 +60,7 @@ __all__ = [
     "performance_profile",
     "probability_of_improvement",
     "ratio_of_score",
+    "seed_pooled_bootstrap",
     "stratified_bootstrap_ci",
     "summarize",
 ]
@@ -259,6 +260,42 @@ def paired_bootstrap(
         "estimate": est, "low": lo, "high": hi,
         "diff": est[:, None] - est[None, :], "diff_low": d_lo, "diff_high": d_hi, "reps": reps,
     }
+
+
+def seed_pooled_bootstrap(
+    strata: Mapping[str, np.ndarray] | Sequence[np.ndarray],
+    n_boot: int = 2000,
+    confidence: float = 0.95,
+    seed: int = 0,
+) -> dict[str, Any]:
+    """IQM of one recipe's scores pooled over its training seeds, with a two-level paired bootstrap.
+
+    ``strata``: per stratum (scenario) an array ``(n_s, M)``: row ``i`` the evaluation seed, column ``m`` the
+    policy trained with training seed ``m`` (the same ``M`` members in every stratum, no NaNs). The estimate is
+    the IQM of all ``sum_s n_s M`` values. Each replicate draws ``M`` members with replacement (once: a
+    training seed is one policy on every scenario) and, per stratum independently, ``n_s`` evaluation seeds
+    with replacement (the same for every member, as in :func:`paired_bootstrap`), so the interval holds both
+    the training-seed and the evaluation-seed variation. Returns ``estimate``, ``low``, ``high`` (floats),
+    ``members`` (M) and ``reps`` (n_boot,).
+    """
+    _check_boot(n_boot, confidence)
+    groups = [np.asarray(g, dtype=np.float64) for g in (strata.values() if isinstance(strata, Mapping) else strata)]
+    groups = [g if g.ndim == 2 else g[:, None] for g in groups if g.size]
+    if not groups:
+        raise ValueError("seed_pooled_bootstrap needs at least one non-empty stratum")
+    m = groups[0].shape[1]
+    if any(g.shape[1] != m for g in groups) or any(np.isnan(g).any() for g in groups):
+        raise ValueError(f"every stratum must be (n_s, M) with the same M and no NaN, got {[g.shape for g in groups]}")
+    est = iqm(np.concatenate([g.ravel() for g in groups]))
+    rng = np.random.default_rng(seed)
+    members = rng.integers(0, m, size=(n_boot, m))
+    parts = []
+    for g in groups:
+        rows = rng.integers(0, g.shape[0], size=(n_boot, g.shape[0]))
+        parts.append(g[rows[:, :, None], members[:, None, :]].reshape(n_boot, -1))  # (B, n_s * M)
+    reps = _iqm_axis(np.concatenate(parts, axis=1), axis=1)
+    lo, hi = _quantiles(reps, confidence)
+    return {"estimate": float(est), "low": float(lo), "high": float(hi), "members": m, "reps": reps}
 
 
 def _poi(x: np.ndarray, y: np.ndarray) -> float:
