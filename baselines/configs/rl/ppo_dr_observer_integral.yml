@@ -28,7 +28,7 @@ dp_gym:
     observation: observer_integral
     features: reference
     action_rate_penalty: 0.05
-    max_wall_time: 420
+    max_wall_time: 360
     max_episode_steps: 3000
     randomization:
       reference: {hold: 0.4, jumps: 0.35, aggressive: 0.1, tracking: 0.15}

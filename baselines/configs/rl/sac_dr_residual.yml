@@ -1,6 +1,7 @@
 # Residual SAC (issue 15): the paper's observer-backstepping controller (the reference policy) plus a learned,
-# bounded correction, a = clip(a_ref + 0.3 a_net, -1, 1) (baselines/rl/residual.py). The network sees the paper
-# observer's estimate, integral-of-error features (baselines/rl/features.py: observer_integral) and a_ref.
+# bounded correction, a = clip(a_ref + 0.3 a_net, -1, 1) (baselines/rl/residual.py). The network sees the extended
+# observer's estimate (baselines/rl/features.py: passive observer with wave filter and bias state, whose bias
+# estimate is unbiased where the paper observer's position estimate is not) and a_ref.
 # Trained on the randomised distribution covering the suite (baselines/rl/randomization.py) with a watch radius
 # of 80 m (above the largest randomised jump, 55 m: no training episode ends at its set-point change).
 # Budget: max_wall_time seconds of training per seed, the same for every algorithm (n_timesteps is not reached).
@@ -26,13 +27,13 @@ default:
   policy_kwargs: dict(net_arch=[256, 256])
 dp_gym:
   default:
-    observation: observer_integral
+    observation: extended
     features: reference
     action_rate_penalty: 0.05
     max_episode_steps: 3000
     residual: reference
     residual_scale: 0.3
-    max_wall_time: 420
+    max_wall_time: 360
     randomization:
       reference: {hold: 0.4, jumps: 0.35, aggressive: 0.1, tracking: 0.15}
       jump_position: [2.0, 25.0]
