@@ -41,7 +41,8 @@ from typing import Any
 
 import numpy as np
 
-from dp_gym.envs.core import OBS_DIM
+from dp_gym.envs.observation import OBS_DIM, split
+from dp_gym.policy import rotate_T, wrap
 
 EXTENDED_VARIANTS = ("extended", "extended_integral", "observer_integral")
 INTEGRAL_TIME = 200.0  # T_I [s]
@@ -49,8 +50,19 @@ INTEGRAL_CLIP = np.array([2.0, 2.0, math.radians(5.0)])  # e_max [m, m, rad]
 INTEGRAL_DIM = 3
 
 
-def _wrap(a: np.ndarray) -> np.ndarray:
-    return (a + np.pi) % (2.0 * np.pi) - np.pi
+def restart_rows(pipeline: Any, obs: np.ndarray, state: np.ndarray | None,
+                 episode_start: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """The pipeline interface's state rule, one place for every pipeline: ``(state, start)`` with ``state`` an
+    (N, ``pipeline.state_size``) float64 copy whose starting rows (``start``: all rows when ``state`` is None,
+    else ``episode_start``) are re-initialised by ``pipeline.initial_state`` from their observation."""
+    n = obs.shape[0]
+    if state is None:
+        return pipeline.initial_state(obs), np.ones(n, bool)
+    st = np.array(state, dtype=np.float64).reshape(n, pipeline.state_size)
+    start = np.zeros(n, bool) if episode_start is None else np.asarray(episode_start, bool).reshape(n)
+    if start.any():
+        st[start] = pipeline.initial_state(obs[start])
+    return st, start
 
 
 def check_spec(spec: Any) -> None:
@@ -75,26 +87,19 @@ def make_pipeline(spec: Any, vessel: Any, dt: float, base_pipeline: type, env_co
     return ExtendedPipeline(spec, vessel, dt, base_pipeline, env_config, integral=spec.variant == "extended_integral")
 
 
-def _reference_rows(obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(p_r (N, 2), psi_r (N,))`` of raw observations."""
-    return obs[:, 4:6].astype(np.float64), np.arctan2(obs[:, 7], obs[:, 6]).astype(np.float64)
+def _error(obs: np.ndarray, eta_hat: np.ndarray) -> np.ndarray:
+    """``eta_r - eta_hat`` (N, 3) in the earth frame, the heading wrapped [m, m, rad]."""
+    e = split(obs, extra=True).eta_r - eta_hat
+    e[:, 2] = wrap(e[:, 2])
+    return e
 
 
 def _integral_step(z: np.ndarray, obs: np.ndarray, eta_hat: np.ndarray, dt: float) -> np.ndarray:
-    p_r, psi_r = _reference_rows(obs)
-    e = np.empty_like(z)
-    e[:, :2] = p_r - eta_hat[:, :2]
-    e[:, 2] = _wrap(psi_r - eta_hat[:, 2])
-    return (1.0 - dt / INTEGRAL_TIME) * z + dt * np.clip(e, -INTEGRAL_CLIP, INTEGRAL_CLIP)
+    return (1.0 - dt / INTEGRAL_TIME) * z + dt * np.clip(_error(obs, eta_hat), -INTEGRAL_CLIP, INTEGRAL_CLIP)
 
 
 def _integral_features(z: np.ndarray, psi_hat: np.ndarray) -> np.ndarray:
-    c, s = np.cos(psi_hat), np.sin(psi_hat)
-    out = np.empty_like(z)
-    out[:, 0] = c * z[:, 0] + s * z[:, 1]
-    out[:, 1] = -s * z[:, 0] + c * z[:, 1]
-    out[:, 2] = z[:, 2]
-    return out / INTEGRAL_TIME
+    return rotate_T(psi_hat, z) / INTEGRAL_TIME
 
 
 class IntegralObserverPipeline:
@@ -115,16 +120,8 @@ class IntegralObserverPipeline:
     def observe(self, obs: np.ndarray, state: np.ndarray | None,
                 episode_start: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         obs = np.atleast_2d(np.asarray(obs, dtype=np.float64))
-        n = obs.shape[0]
-        if state is None:
-            st = self.initial_state(obs)
-            inner_st = st[:, : self.P]
-        else:
-            st = np.array(state, dtype=np.float64).reshape(n, self.state_size)
-            start = np.zeros(n, bool) if episode_start is None else np.asarray(episode_start, bool).reshape(n)
-            st[start, self.P :] = 0.0
-            inner_st = st[:, : self.P]
-        feats, inner_new = self.inner.observe(obs, inner_st, episode_start if state is not None else None)
+        st, start = restart_rows(self, obs, state, episode_start)
+        feats, inner_new = self.inner.observe(obs, st[:, : self.P], start)
         st = np.concatenate([inner_new, st[:, self.P :]], axis=1)
         fi = _integral_features(st[:, self.P :], st[:, 2])  # x_hat = inner state[:, :6] (ObsPipeline layout)
         return np.concatenate([feats, fi.astype(np.float32)], axis=1), st
@@ -192,28 +189,14 @@ class ExtendedPipeline:
         from dp_gym.estimators.passive import split_state
 
         obs = np.atleast_2d(np.asarray(obs, dtype=np.float64))
-        n = obs.shape[0]
-        if state is None:
-            st = self.initial_state(obs)
-        else:
-            st = np.array(state, dtype=np.float64).reshape(n, self.state_size)
-            start = np.zeros(n, bool) if episode_start is None else np.asarray(episode_start, bool).reshape(n)
-            if start.any():
-                st[start] = self.initial_state(obs[start])
+        st, _ = restart_rows(self, obs, state, episode_start)
         base, _ = self.base.observe(obs, None)
         eta_hat, nu_hat, b_hat = split_state(st[:, self.X])
-        p_r, psi_r = _reference_rows(obs)
         ph = eta_hat[:, 2]
-        c, s = np.cos(ph), np.sin(ph)
-        dx, dy = p_r[:, 0] - eta_hat[:, 0], p_r[:, 1] - eta_hat[:, 1]
-        est = np.empty((n, 9))
-        est[:, 0] = c * dx + s * dy
-        est[:, 1] = -s * dx + c * dy
-        est[:, 2] = _wrap(psi_r - ph)
+        est = np.empty((obs.shape[0], 9))
+        est[:, 0:3] = rotate_T(ph, _error(obs, eta_hat))  # body-frame position error; heading error unrotated
         est[:, 3:6] = nu_hat
-        est[:, 6] = (c * b_hat[:, 0] + s * b_hat[:, 1]) / self.tau_max[0]  # J^T(psi_hat) b_hat / tau_max
-        est[:, 7] = (-s * b_hat[:, 0] + c * b_hat[:, 1]) / self.tau_max[1]
-        est[:, 8] = b_hat[:, 2] / self.tau_max[2]
+        est[:, 6:9] = rotate_T(ph, b_hat) / self.tau_max  # J^T(psi_hat) b_hat / tau_max
         parts = [base[:, : self.base_dim].astype(np.float64), est]
         if self.integral:
             parts.append(_integral_features(st[:, 16:], ph))
@@ -236,4 +219,5 @@ class ExtendedPipeline:
         return st
 
 
-__all__ = ["EXTENDED_VARIANTS", "ExtendedPipeline", "IntegralObserverPipeline", "check_spec", "make_pipeline"]
+__all__ = ["EXTENDED_VARIANTS", "ExtendedPipeline", "IntegralObserverPipeline", "check_spec", "make_pipeline",
+           "restart_rows"]

@@ -51,7 +51,7 @@ import numpy as np
 
 from baselines.reference import load_config
 from baselines.rl.algos import ALGOS
-from baselines.rl.features import EXTENDED_VARIANTS, check_spec
+from baselines.rl.features import EXTENDED_VARIANTS, check_spec, restart_rows
 from baselines.rl.features import make_pipeline as _make_variant_pipeline
 from baselines.rl.residual import ResidualPipeline, check_residual
 from dp_gym.envs.config import DPEnvConfig
@@ -174,27 +174,21 @@ class ObsPipeline:
         observer advanced to the sample of ``obs`` with the thrust recorded by :meth:`act`)."""
         obs = as_batch(obs, extra=True)
         n = obs.shape[0]
-        if state is None:
-            st = self.initial_state(obs)
-        else:
-            st = np.array(state, dtype=np.float64).reshape(n, self.state_size)
-            start = np.zeros(n, bool) if episode_start is None else np.asarray(episode_start, bool).reshape(n)
-            if start.any():
-                st[start] = self.initial_state(obs[start])
-            keep = ~start
-            if keep.any():
-                x_hat = None
-                if self.observer is not None:
-                    S = self.observer.state_size
-                    st[keep, :S] = self.observer.step(st[keep, :S], self.measurement(obs[keep]), st[keep, S : S + 3])
-                    x_hat = st[keep, :6]
-                frame = self._frame(obs[keep], x_hat)
-                F = self.frame_dim
-                buf = st[keep, self.x_dim :]
-                if self.buf_len > 1:
-                    buf[:, F:] = buf[:, :-F].copy()
-                buf[:, :F] = frame
-                st[keep, self.x_dim :] = buf
+        st, start = restart_rows(self, obs, state, episode_start)
+        keep = ~start
+        if keep.any():
+            x_hat = None
+            if self.observer is not None:
+                S = self.observer.state_size
+                st[keep, :S] = self.observer.step(st[keep, :S], self.measurement(obs[keep]), st[keep, S : S + 3])
+                x_hat = st[keep, :6]
+            frame = self._frame(obs[keep], x_hat)
+            F = self.frame_dim
+            buf = st[keep, self.x_dim :]
+            if self.buf_len > 1:
+                buf[:, F:] = buf[:, :-F].copy()
+            buf[:, :F] = frame
+            st[keep, self.x_dim :] = buf
         F, k = self.frame_dim, self.spec.stack_stride
         buf = st[:, self.x_dim :].reshape(n, self.buf_len, F)
         feats = buf[:, ::k].reshape(n, -1)

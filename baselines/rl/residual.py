@@ -33,6 +33,7 @@ from baselines.design_check import DesignWarning
 from baselines.reference import ReferencePolicy
 from baselines.reference_loop import STATE_SIZE as BASE_STATE_SIZE
 from baselines.reference_loop import TAU_PREV
+from baselines.rl.features import restart_rows
 from baselines.rl.randomization import CONTEXT
 from dp_gym.envs.observation import OBS_DIM
 
@@ -74,36 +75,30 @@ class ResidualPipeline:
             return obs[:, TRAJECTORY_COLUMN] > 0.5
         return np.full(obs.shape[0], self.default_trajectory)
 
-    def _base(self, obs: np.ndarray, base_state: np.ndarray | None, start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _base(self, obs: np.ndarray, base_state: np.ndarray, start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n = obs.shape[0]
         a = np.empty((n, 3))
         st = np.empty((n, BASE_STATE_SIZE))
         traj = self._trajectory_rows(obs)
         for mode, rows in (("setpoint", ~traj), ("trajectory", traj)):
             if rows.any():
-                s_in = None if base_state is None else base_state[rows]
-                a[rows], st[rows] = self.bases[mode].predict(obs[rows, :OBS_DIM], s_in, start[rows])
+                a[rows], st[rows] = self.bases[mode].predict(obs[rows, :OBS_DIM], base_state[rows], start[rows])
         return a, st
 
     def initial_state(self, obs: np.ndarray) -> np.ndarray:
+        """Rows at rest for episodes starting at ``obs``: the inner pipeline's and the base policy's initial states
+        (the base action slot is filled by :meth:`observe`)."""
         obs = np.atleast_2d(np.asarray(obs, dtype=np.float64))
-        _, st = self.observe(obs, None)
-        return st
+        base = self.bases["setpoint"].initial_state(obs[:, :OBS_DIM])  # the same for both reference modes
+        return np.concatenate([self.inner.initial_state(obs), base, np.zeros((obs.shape[0], 3))], axis=1)
 
     def observe(self, obs: np.ndarray, state: np.ndarray | None,
                 episode_start: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Features (N, feature_dim) float32 and the new state (the base policy has acted on ``obs``)."""
         obs = np.atleast_2d(np.asarray(obs, dtype=np.float64))
-        n = obs.shape[0]
-        if state is None:
-            start = np.ones(n, bool)
-            feats, inner_st = self.inner.observe(obs, None)
-            a_base, base_st = self._base(obs, None, start)
-        else:
-            st_in = np.asarray(state, dtype=np.float64).reshape(n, self.state_size)
-            start = np.zeros(n, bool) if episode_start is None else np.asarray(episode_start, bool).reshape(n)
-            feats, inner_st = self.inner.observe(obs, st_in[:, : self.P], start)
-            a_base, base_st = self._base(obs, st_in[:, self.B], start)
+        st_in, start = restart_rows(self, obs, state, episode_start)
+        feats, inner_st = self.inner.observe(obs, st_in[:, : self.P], start)
+        a_base, base_st = self._base(obs, st_in[:, self.B], start)
         st = np.concatenate([inner_st, base_st, a_base], axis=1)
         return np.concatenate([feats, a_base.astype(np.float32)], axis=1), st
 
