@@ -136,3 +136,7 @@ def test_max_wall_time_stops_and_finalises(tmp_path):
     obs, _ = env.reset(seed=[0, 1])
     a, state = pol.predict(obs, None, np.ones(2, bool))
     assert a.shape == (2, 3) and state.shape == (2, pol.state_size)
+    # resuming with nothing left to learn finalises the run again (it used to fail at the final evaluation)
+    train("ppo", resume=run, overrides={"n_timesteps": timing["num_timesteps"]}, progress_bar=False)
+    sessions = json.loads((run / "timing.json").read_text())["sessions"]
+    assert len(sessions) == 2 and sessions[1]["num_timesteps"] == timing["num_timesteps"]
