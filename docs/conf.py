@@ -1,7 +1,7 @@
 """Sphinx configuration of the dp_gym documentation site (Furo theme, MyST Markdown, autodoc + napoleon).
 
 Build: ``python -m sphinx -W -b html docs docs/_build/html`` (``-W``: every warning is an error).
-The env pages, the API pages and the architecture page body are generated at build time by
+The env pages and the API pages are generated at build time by
 ``docs/generate.py`` into ``docs/_generated/`` (git-ignored).
 """
 
@@ -40,7 +40,6 @@ exclude_patterns = [
     "figures/**",  # figure folders: their Markdown tables are included by pages, not pages themselves
     "README_front.md",  # the repository front page (links are relative to the repository root)
     "benchmark_score.md",  # included by benchmark.md
-    "architecture.md",  # included by arch.md when present
 ]
 myst_enable_extensions = ["dollarmath", "colon_fence"]
 myst_heading_anchors = 3
@@ -94,13 +93,7 @@ def _generate(app) -> None:  # builder-inited
     generate.generate(generate.GENERATED, frames=frames)
 
 
-def _source_read(app, docname: str, source: list[str]) -> None:
-    if docname == "arch":
-        source[0] = generate.architecture_source()
-
-
 def setup(app):
     app.connect("builder-inited", _generate)
-    app.connect("source-read", _source_read)
     app.connect("autodoc-process-docstring", _verbatim_docstring, priority=600)  # after napoleon (500)
     return {"parallel_read_safe": True}

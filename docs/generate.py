@@ -6,8 +6,7 @@ shows up in the site without anyone editing a page:
 * one page per registered ``dp_gym/...`` id (from the Gymnasium registry, the id's registered kwargs, the
   observation field table :data:`dp_gym.envs.observation.FIELDS`, the env card — the docstring of
   :class:`dp_gym.envs.dp_env.DPEnv` — and a frame rendered from a short closed-loop run);
-* one API page per module of the ``dp_gym`` and ``baselines`` packages (walked with :mod:`pkgutil`);
-* the architecture page body (``docs/architecture.md`` when it exists, else a "pending" stub).
+* one API page per module of the ``dp_gym`` and ``baselines`` packages (walked with :mod:`pkgutil`).
 
 Output goes to ``docs/_generated/`` (git-ignored). ``python docs/generate.py [OUT]`` runs it on its own.
 """
@@ -295,62 +294,46 @@ def env_page(env_id: str, description: str | None, frame: str | None) -> str:
         default = getattr(default, "name", default)
         rows.append((_lit(name), _lit(_fmt(_config_value(cfg, name))), _lit(_fmt(default))))
     out.append(list_table(("field", "value", "default"), rows) if rows else "(none: all defaults)\n")
+    v1 = kwargs.get("observation") == "v1"
+    obs_rows = []
+    for f in (FIELDS_V1 if v1 else FIELDS):
+        sl = (SLICES_V1 if v1 else SLICES)[f.name]
+        idx = f"{sl.start}" if f.size == 1 else f"{sl.start}-{sl.stop - 1}"
+        obs_rows.append((idx, _lit(f.name), f.doc, f.unit, ", ".join(f"{h:g}" for h in f.high)))
+    w = cfg.reward_weights
+    version = env_id.rsplit("-v", 1)[-1] if "-v" in env_id else "?"
+    # what each section says about this id, before the env card's own text of that section
+    leads = {
+        "observation": [
+            f"Layout (:data:`dp_gym.envs.observation.{'FIELDS_V1' if v1 else 'FIELDS'}`, {obs_space.shape[0]} "
+            "entries):\n",
+            list_table(("index", "field", "meaning", "unit", "bound (+-)"), obs_rows, (8, 14, 44, 20, 14)),
+            f"This id: DGPS noise std {cfg.position_std:g} m at {cfg.position_rate_hz:g} Hz, gyro noise std "
+            f"{math.degrees(cfg.heading_std):g} deg at {cfg.heading_rate_hz:g} Hz, reference "
+            f"{_lit(cfg.reference)}.\n"],
+        "action": [
+            f"This id: {_space(act_space)}, actuation {_lit(cfg.actuation)}"
+            + (f", thrust time constant {cfg.thrust_time_constant:g} s" if cfg.thrust_time_constant else "")
+            + (f", thrusters {list(cfg.failed_thrusters)} fail at t = {cfg.failure_time:g} s"
+               if cfg.failed_thrusters else "") + ".\n"],
+        "reward": [list_table(
+            ("term", "weight", "scale", "info key"),
+            [("position", f"{w[0]:g}", f"d0 = {cfg.position_scale:g} m", _lit("reward_position")),
+             ("heading", f"{w[1]:g}", f"e0 = {math.degrees(cfg.heading_scale):g} deg", _lit("reward_heading")),
+             ("thrust", f"{w[2]:g}", "-", _lit("reward_thrust"))],
+        )],
+        "termination": [f"This id: watch radius {cfg.watch_radius:g} m; time limit "
+                        f"{f'{steps} steps ({steps * dt:g} s)' if steps else 'none'}.\n"],
+        "versions": [f"This id is version {_lit('v' + version)}. History of the env card:\n",
+                     (card.get("versions") or "(no version history in the env card)") + "\n"],
+    }
     for key, title in CARD_SECTIONS:
-        body = card.get(key)
-        if key == "observation":
-            out.append(_heading(title, "-"))
-            v1 = kwargs.get("observation") == "v1"
-            table = "FIELDS_V1" if v1 else "FIELDS"
-            out.append(f"Layout (:data:`dp_gym.envs.observation.{table}`, {obs_space.shape[0]} entries):\n")
-            obs_rows = []
-            for f in (FIELDS_V1 if v1 else FIELDS):
-                sl = (SLICES_V1 if v1 else SLICES)[f.name]
-                idx = f"{sl.start}" if f.size == 1 else f"{sl.start}-{sl.stop - 1}"
-                obs_rows.append((idx, _lit(f.name), f.doc, f.unit, ", ".join(f"{h:g}" for h in f.high)))
-            out.append(list_table(("index", "field", "meaning", "unit", "bound (+-)"), obs_rows, (8, 14, 44, 20, 14)))
-            noise = (f"This id: DGPS noise std {cfg.position_std:g} m at {cfg.position_rate_hz:g} Hz, gyro noise std "
-                     f"{math.degrees(cfg.heading_std):g} deg at {cfg.heading_rate_hz:g} Hz, reference "
-                     f"{_lit(cfg.reference)}.")
-            out.append(noise + "\n")
-            if body:
-                out.append(body + "\n")
+        body = None if key == "versions" else card.get(key)
+        if key not in leads and not body:
             continue
-        if key == "action":
-            out.append(_heading(title, "-"))
-            out.append(f"This id: {_space(act_space)}, actuation {_lit(cfg.actuation)}"
-                       + (f", thrust time constant {cfg.thrust_time_constant:g} s" if cfg.thrust_time_constant else "")
-                       + (f", thrusters {list(cfg.failed_thrusters)} fail at t = {cfg.failure_time:g} s"
-                          if cfg.failed_thrusters else "") + ".\n")
-            if body:
-                out.append(body + "\n")
-            continue
-        if key == "reward":
-            out.append(_heading(title, "-"))
-            w = cfg.reward_weights
-            out.append(list_table(
-                ("term", "weight", "scale", "info key"),
-                [("position", f"{w[0]:g}", f"d0 = {cfg.position_scale:g} m", _lit("reward_position")),
-                 ("heading", f"{w[1]:g}", f"e0 = {math.degrees(cfg.heading_scale):g} deg", _lit("reward_heading")),
-                 ("thrust", f"{w[2]:g}", "-", _lit("reward_thrust"))],
-            ))
-            if body:
-                out.append(body + "\n")
-            continue
-        if key == "termination":
-            out.append(_heading(title, "-"))
-            out.append(f"This id: watch radius {cfg.watch_radius:g} m; time limit "
-                       f"{f'{steps} steps ({steps * dt:g} s)' if steps else 'none'}.\n")
-            if body:
-                out.append(body + "\n")
-            continue
-        if key == "versions":
-            out.append(_heading(title, "-"))
-            version = env_id.rsplit("-v", 1)[-1] if "-v" in env_id else "?"
-            out.append(f"This id is version {_lit('v' + version)}. History of the env card:\n")
-            out.append((body or "(no version history in the env card)") + "\n")
-            continue
+        out.append(_heading(title, "-"))
+        out.extend(leads.get(key, []))
         if body:
-            out.append(_heading(title, "-"))
             out.append(body + "\n")
     extra = sorted(set(card) - {k for k, _ in CARD_SECTIONS})
     for key in extra:
@@ -515,27 +498,6 @@ def write_api_pages(out_dir: Path) -> list[Path]:
 
 
 # --- architecture -----------------------------------------------------------------------------------------
-
-ARCHITECTURE_PENDING = """# Architecture
-
-```{note}
-Pending: the architecture description (`docs/architecture.md`) is being written. This page includes it
-as soon as it exists; until then see the [design card](design.md) for the interfaces every module codes
-against and the [API reference](api.md) for the package layout.
-```
-"""
-
-
-def architecture_source() -> str:
-    """Source of the architecture page: an include of ``docs/architecture.md`` if present, else a stub."""
-    path = DOCS / "architecture.md"
-    if path.is_file():
-        text = path.read_text()
-        first = next((line for line in text.splitlines() if line.startswith("#")), "")
-        title = "" if re.match(r"#\s", first) else "# Architecture\n\n"  # the page needs one H1 title
-        return f"{title}```{{include}} architecture.md\n```\n"
-    return ARCHITECTURE_PENDING
-
 
 # --- all --------------------------------------------------------------------------------------------------
 

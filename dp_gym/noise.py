@@ -32,10 +32,10 @@ from dp_gym.libm import log, sincos
 SLOTS_PER_STEP = 32
 SLOT_PROCESS = 0  # 3 draws: body-frame process-noise force over [t_k, t_k+1)
 SLOT_MEAS = 3  # 3 draws at t_k: DGPS x, y and gyro heading noise (pairs (0, 1), (2, 3), (4, 5) cover both)
-SLOT_DIST = 6  # 6 draws: current speed, direction, bias (3), gust
-SLOT_WAVE = 12  # 6 draws: wave-frequency filters (2 per DOF)
 SLOT_MEAS_RESET = 18  # 3 draws of time index 0: the first measurement after reset
-# slots 21..31 are reserved
+#: the normal pairs (first draw of each) the disturbance processes may use, handed out in order by
+#: :mod:`dp_gym.disturbances` (today: current, bias, wind gust 6..11, waves 12..17; 22..31 free)
+DIST_PAIRS = (6, 8, 10, 12, 14, 16, 22, 24, 26, 28, 30)
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -108,12 +108,11 @@ def sample_normals(key: int, k: int, slot: int, n: int) -> np.ndarray:
 
 
 __all__ = [
+    "DIST_PAIRS",
     "SLOTS_PER_STEP",
-    "SLOT_DIST",
     "SLOT_MEAS",
     "SLOT_MEAS_RESET",
     "SLOT_PROCESS",
-    "SLOT_WAVE",
     "draw_key",
     "normal",
     "normal_pair",

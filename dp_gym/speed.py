@@ -247,7 +247,6 @@ def profile(env_id: str = SINGLE_ID, n_envs: int = 16384) -> dict[str, float]:
     acts = np.random.default_rng(0).uniform(-1, 1, (n_envs, v._na)).astype(np.float32)
     core._copy_in(S, 0, B, W)
     W[core.W_ACT : core.W_ACT + B] = 1.0
-    wave_on = bool(P[core.D_WAVE_GAIN] > 0 or P[core.D_WAVE_GAIN + 2] > 0)
 
     def per_env(f: Any, *args: Any, n: int = 1000) -> float:
         f(*args)
@@ -272,7 +271,7 @@ def profile(env_id: str = SINGLE_ID, n_envs: int = 16384) -> dict[str, float]:
         "copy out (state, reward, observation)": (core._copy_out, W, S, 0, B, k.obs, k.aux, False),
     }
     if P[core.D_ON] > 0.5:
-        stages["disturbances"] = (core._disturb, W, B, P, wave_on)
+        stages["disturbances"] = (core._disturb, W, B, P)
     out = {name: max(0.0, per_env(*call) - empty) for name, call in stages.items()}
     out["whole block (cache-hot)"] = per_env(core._step_block, acts, k.all_active, S, P, k.obs, k.aux, 0, B, W,
                                              np.empty(6), False) - empty

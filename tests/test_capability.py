@@ -235,10 +235,9 @@ def test_env_mean_load_is_the_compiled_simulator_force():
     psi = 0.4
     loads = env_mean_load(cfg, psi)
     ds = disturbances.resolve(cfg)
-    coef = disturbances.coefficients(ds.block)  # compiled, as the kernel calls it
-    fx, fy, fn, _, _ = disturbances.disturbance_step(np.zeros(disturbances.DS_DIM), 0, 1, 0, coef,
-                                                     0.0, 0.0, 0.0, 0.0, 0.0, 0.0, math.cos(psi), math.sin(psi),
-                                                     0.0, 0.0)
+    # compiled, as the kernel hands the wind step its block
+    coef = disturbances.coefficients(ds.block)[disturbances.param_slice(disturbances.wind.PROCESS)]
+    fx, fy, fn = disturbances.wind.step(np.zeros(1), 0, 1, 0, coef, (0.0,), math.cos(psi), math.sin(psi), 0.0, 0.0)
     np.testing.assert_allclose(loads["wind"], [fx, fy, fn], rtol=1e-12)
     v = cfg.vessel
     cur = 0.6 * np.array([math.cos(-0.7), math.sin(-0.7)])  # the env's earth-fixed current

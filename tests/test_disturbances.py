@@ -64,7 +64,7 @@ def test_wind_mean_force_beam_wind_closed_form():
     env.reset(seed=0, options={"eta": [0, 0, 0], "nu": [0, 0, 0], "setpoint": [0, 0, 0]})
     *_, info = env.step(np.zeros(3, dtype=np.float32))
     L = env.vessel.L
-    Y = 0.5 * dist.RHO_AIR * V**2 * 0.12 * L**2 * dist.WIND_COEFFICIENTS[1]
+    Y = 0.5 * dist.wind.RHO_AIR * V**2 * 0.12 * L**2 * dist.wind.WIND_COEFFICIENTS[1]
     # nu_dot after one step is (M^-1 [0, Y, 0]) * dt to first order: compare the sway force recovered
     nu = info["nu"]
     force = env.vessel.M @ nu / 0.1
@@ -86,7 +86,8 @@ def test_wave_motion_std_and_spectral_peak(Hs, Tp):
     env = DPEnv(wave_height=Hs, wave_period=Tp, watch_radius=1e4, **QUIET)
     S, _ = run_states(env, 2**16)
     w = S[:, core.S_WOFF : core.S_WOFF + 3]
-    sig = np.array([dist.WAVE_POSITION_STD_PER_HS, dist.WAVE_POSITION_STD_PER_HS, dist.WAVE_HEADING_STD_PER_HS]) * Hs
+    waves = dist.waves
+    sig = np.array([waves.WAVE_POSITION_STD_PER_HS, waves.WAVE_POSITION_STD_PER_HS, waves.WAVE_HEADING_STD_PER_HS]) * Hs
     np.testing.assert_allclose(w.std(axis=0), sig, rtol=0.12)
     # spectrum peak (averaged periodogram) within 15 % of w0 = 2 pi / Tp
     x = w[:, 0].reshape(32, -1)
@@ -101,7 +102,7 @@ def test_wave_motion_std_and_spectral_peak(Hs, Tp):
 
 def test_wave_filter_discretisation_matches_continuous_variance():
     w0, lam = 0.7, 0.1
-    Phi, L = dist.wave_filter_discrete(w0, lam, 0.1)
+    Phi, L = dist.waves.wave_filter_discrete(w0, lam, 0.1)
     from scipy.linalg import solve_discrete_lyapunov
 
     P = solve_discrete_lyapunov(Phi, L @ L.T)
@@ -178,3 +179,76 @@ def test_reset_current_option_sets_the_mean_of_the_varying_current():
     for _ in range(6000):  # 600 s = 12 time constants
         env.step(np.zeros(3, dtype=np.float32))
     np.testing.assert_allclose(S[core.S_DS + dist.DS_CUR : core.S_DS + dist.DS_CUR + 2, 0], [1.0, 0.5], atol=1e-12)
+
+
+# --- the process registry and the composed kernel stage ------------------------------------------------------
+
+
+def test_registry_noise_pairs_are_disjoint_and_clear_of_the_other_slots():
+    from dp_gym import noise
+
+    draws = [d for g in dist.GROUPS for slot in g.pairs for d in (slot, slot + 1)]
+    assert len(draws) == len(set(draws)) == dist.N_DRAWS
+    taken = {*range(noise.SLOT_PROCESS, noise.SLOT_MEAS + 3), *range(noise.SLOT_MEAS_RESET, noise.SLOT_MEAS_RESET + 3)}
+    assert all(0 <= d < noise.SLOTS_PER_STEP and d not in taken for d in draws)
+    assert all(slot % 2 == 0 for g in dist.GROUPS for slot in g.pairs)
+    assert sum(p.draws for p in dist.PROCESSES) <= dist.N_DRAWS
+
+
+def test_composed_blocks_are_the_process_layouts_in_registry_order():
+    for p in dist.PROCESSES:
+        ps, ss = dist.param_slice(p), dist.state_slice(p)
+        assert ps.stop - ps.start == p.params.dim and ss.stop - ss.start == p.state.dim
+        for name, _ in p.params.fields:
+            assert dist.PARAMS.off(name) - ps.start == p.params.off(name)
+        for name, _ in p.state.fields:
+            assert dist.STATE.off(name) - ss.start == p.state.off(name)
+    assert dist.SOURCE.count("step_") == len(dist.PROCESSES)
+
+
+@pytest.mark.parametrize("wave_height", [0.0, 3.0])
+def test_compiled_stage_equals_the_processes_stepped_one_by_one(wave_height):
+    """core._disturb (the generated, inlined composition) against each process's interpreted step per env."""
+    from dp_gym import noise
+    from dp_gym.envs.config import DPEnvConfig
+
+    cfg = DPEnvConfig(current_speed=0.4, current_speed_std=0.1, current_direction_std=0.2, bias_mean=(0.05, 0, 0.01),
+                      bias_std=(0.02, 0.02, 0.01), wind_speed=12.0, wind_gust_std=2.0, wave_height=wave_height)
+    P = core.param_vector(cfg)
+    ds = dist.resolve(cfg)
+    rng = np.random.default_rng(3)
+    m, B = 5, core.BLOCK
+    W = rng.normal(size=core.W_DIM * B)
+    for j in range(m):
+        W[core.W_KEY + j] = float(rng.integers(0, 2**53))
+        W[core.W_K + j] = float(j + 7)
+    W0 = W.copy()
+    core._disturb(W, m, P)
+    for j in range(m):
+        key, k = np.uint64(W0[core.W_KEY + j]), int(W0[core.W_K + j])
+        c, s = math.cos(W0[core.W_X + 2 * B + j]), math.sin(W0[core.W_X + 2 * B + j])
+        u, v = W0[core.W_X + 3 * B + j], W0[core.W_X + 4 * B + j]
+        A = W0.copy()
+        force, current, offset = np.zeros(3), None, None
+        for g in dist.GROUPS:
+            if g.gate is not None and ds.block[g.gate] == 0.0:
+                continue
+            n = np.concatenate([noise.normal_pair.py_func(key, np.uint64(noise.SLOTS_PER_STEP * k + sl))
+                                for sl in g.pairs])
+            for p, r in zip(g.processes, g.rows, strict=True):
+                K = tuple(ds.block[dist.param_slice(p)])
+                out = np.array(p.step.py_func(A, core.W_DS + dist.state_slice(p).start * B, B, j, K,
+                                              tuple(n[r - g.row0 : r - g.row0 + p.draws]), c, s, u, v))
+                if p.output == "force":
+                    force += out
+                elif p.output == "current":
+                    current = out
+                else:
+                    offset = out
+        np.testing.assert_allclose(W[core.W_F + j : core.W_F + 3 * B : B] - W0[core.W_F + j : core.W_F + 3 * B : B],
+                                   force, rtol=1e-9, atol=1e-6)
+        np.testing.assert_allclose(W[core.W_VC + j : core.W_VC + 2 * B : B], current, rtol=1e-12)
+        want_offset = W0[core.W_WOFF + j : core.W_WOFF + 3 * B : B] if offset is None else offset
+        np.testing.assert_allclose(W[core.W_WOFF + j : core.W_WOFF + 3 * B : B], want_offset, rtol=1e-9, atol=1e-15)
+        sl = slice(core.W_DS + j, core.W_DS + dist.DS_DIM * B, B)
+        np.testing.assert_allclose(W[sl], A[sl], rtol=1e-9, atol=1e-12)

@@ -121,15 +121,6 @@ def test_api_pages_cover_every_module(tmp_path: Path) -> None:
         assert f".. automodule:: {required}\n" in (tmp_path / "api" / f"{required}.rst").read_text()
 
 
-def test_architecture_page_includes_the_file_when_present(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(generate, "DOCS", tmp_path)
-    assert "Pending" in generate.architecture_source()
-    (tmp_path / "architecture.md").write_text("# Architecture\n\n## Layers\n")
-    assert generate.architecture_source().startswith("```{include} architecture.md")
-    (tmp_path / "architecture.md").write_text("Intro.\n\n## Layers\n")  # no H1: the page gets one
-    assert generate.architecture_source().startswith("# Architecture\n\n```{include} architecture.md")
-
-
 def test_verbatim_docstring_entries_name_documented_objects() -> None:
     import importlib
 

@@ -33,7 +33,7 @@ def test_stage_loops_are_vectorised(stage):
     acts = np.zeros((8, 3), dtype=np.float32)
     args = {"_rk4": (W, 8, P), "_noise": (W, 8, True, True), "_measure": (W, 8, P, False),
             "_reference": (W, 8, P, True), "_reward": (W, 8, P), "_actuate_generalized": (acts, 0, 8, W, P),
-            "_disturb": (W, 8, P, True)}[stage]
+            "_disturb": (W, 8, P)}[stage]
     assert _packed(_fresh_asm(getattr(core, stage), *args)) >= 20
 
 

@@ -82,19 +82,19 @@ def test_settling_time_after_detected_setpoint_change() -> None:
     ts = m.settling_times(t, e_p, e_psi, changes, 0.5, 0.1)
     assert ts[0] == 0.0  # at the set-point from the start
     assert ts[1] == pytest.approx(Tc * np.log(20.0 / 0.5), abs=dt)
-    assert m.settling_time(t, e_p, e_psi, changes, 0.5, 0.1) == pytest.approx(ts[1])
+    assert m.settling_time(ts) == pytest.approx(ts[1])
 
 
 def test_settling_requires_heading_too_and_reports_never_settled() -> None:
     t = _grid(50.0, 0.1)
     e_p = np.zeros_like(t)
     e_psi = np.full_like(t, 0.2)
-    assert m.settling_time(t, e_p, e_psi, [], 1.0, 0.1) == np.inf
+    assert m.settling_time(m.settling_times(t, e_p, e_psi, [], 1.0, 0.1)) == np.inf
     # a re-excursion resets the clock: settled, leaves the band at 30 s for one sample, settled again
     e_psi = np.zeros_like(t)
     e_p = np.zeros_like(t)
     e_p[np.argmin(np.abs(t - 30.0))] = 5.0
-    assert m.settling_time(t, e_p, e_psi, [], 1.0, 0.1) == pytest.approx(30.1)
+    assert m.settling_time(m.settling_times(t, e_p, e_psi, [], 1.0, 0.1)) == pytest.approx(30.1)
 
 
 def test_smooth_trajectory_has_no_setpoint_changes() -> None:

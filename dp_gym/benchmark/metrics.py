@@ -210,18 +210,10 @@ def settling_times(
     return out
 
 
-def settling_time(
-    t: Any,
-    e_p: Any,
-    e_psi: Any,
-    change_times: Sequence[float] | np.ndarray,
-    position_tol: float,
-    heading_tol: float,
-    include_start: bool = True,
-) -> float:
-    """Worst settling time ``max_c T_s(c)`` over the changes of :func:`settling_times` [s]
-    (``inf`` if any segment never settles, NaN if any is NaN)."""
-    ts = settling_times(t, e_p, e_psi, change_times, position_tol, heading_tol, include_start)
+def settling_time(ts: Any) -> float:
+    """Worst settling time ``max_c T_s(c)`` of the per-change times ``ts`` of :func:`settling_times` [s]
+    (0 without changes, ``inf`` if any segment never settles, NaN if any is NaN)."""
+    ts = np.asarray(ts, dtype=np.float64)
     if ts.size == 0:
         return 0.0
     if np.any(np.isnan(ts)):
@@ -366,9 +358,9 @@ def episode_metrics(
         "heading_rms": rms(t, e_psi),
         "heading_iae": iae(t, e_psi),
         "heading_max": max_abs(e_psi),
-        "settling_time": settling_time(
+        "settling_time": settling_time(settling_times(
             t, e_p, e_psi, change_times, settle_position_tol, settle_heading_tol, include_start=len(change_times) == 0
-        ),
+        )),
         "watch_fraction": watch_circle_fraction(t, e_p, watch_radius),
         "thrust_use": thrust_use(t, tau, tau_max),
         "thrust_variation": thrust_variation(tau, tau_max),

@@ -1,7 +1,7 @@
 """The capability conditions in the simulator: the env's own mean loads, and env settings that reproduce a condition.
 
 **The env's mean load** (:func:`env_mean_load`) is evaluated with the simulator's own code, for a vessel at rest
-at heading ``psi``: the wind force by the source of :func:`dp_gym.disturbances.disturbance_step` (its
+at heading ``psi``: the wind force by the source of :func:`dp_gym.disturbances.wind.step` (its
 ``py_func``, the same code the kernel compiles, run by the interpreter so that importing the benchmark loads no
 compiled function; gust state 0; with gusts of std ``sigma`` the mean is ``(1 + sigma^2 / V^2)`` times that,
 exactly, since the force is quadratic in the speed at rest), the current force ``D nu_c`` of (1) at rest
@@ -26,9 +26,9 @@ from typing import Any
 
 import numpy as np
 
-from dp_gym import disturbances
 from dp_gym.capability.environment import Condition, condition_at, load_components
 from dp_gym.capability.vessels import CapabilityVessel, get_capability_vessel
+from dp_gym.disturbances import wind
 from dp_gym.dynamics import rotation
 from dp_gym.envs.config import DPEnvConfig
 
@@ -39,12 +39,9 @@ THRUST_TIME_CONSTANT = 1.0  # [s], as in the disturbed ids (dp_gym.envs.registra
 def env_mean_load(cfg: DPEnvConfig, psi: float = 0.0) -> dict[str, np.ndarray]:
     """The env's mean body-frame loads (3,) [N, N, N m] on ``cfg.vessel`` at rest at heading ``psi`` [rad]:
     ``wind`` (gust variance included), ``current`` and ``bias`` (the mean of the bias process)."""
-    ds = disturbances.resolve(cfg)
-    state = np.zeros(disturbances.DS_DIM)  # one env (stride 1), every process at 0: bias and gust state 0
-    coef = tuple(float(x) for x in ds.block)  # what disturbances.coefficients gives the compiled kernel
+    K = tuple(float(x) for x in wind.PROCESS.block(cfg))  # what the compiled kernel hands the wind step
     c, s = math.cos(psi), math.sin(psi)
-    fx, fy, fn, _, _ = disturbances.disturbance_step.py_func(state, 0, 1, 0, coef, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-                                                             c, s, 0.0, 0.0)
+    fx, fy, fn = wind.step.py_func(np.zeros(wind.STATE.dim), 0, 1, 0, K, (0.0,), c, s, 0.0, 0.0)  # gust state 0
     force = np.array([fx, fy, fn])
     if cfg.wind_speed > 0:
         force *= 1.0 + (cfg.wind_gust_std / cfg.wind_speed) ** 2

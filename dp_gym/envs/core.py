@@ -39,7 +39,7 @@ import numpy as np
 
 from dp_gym import actuators, disturbances, dynamics, layout, libm, noise, simulator
 from dp_gym.actuators import MAX_THRUSTERS, allocate, first_order, thrusters_for
-from dp_gym.disturbances import D_DIM, DS_DIM, disturbance_step, wave_step
+from dp_gym.disturbances import D_DIM, DS_DIM, N_DRAWS, block_step
 from dp_gym.disturbances import coefficients as dist_coefficients
 from dp_gym.dynamics import N_PARAMS, P_MINV, coefficients, pack_params, wrap_angle
 from dp_gym.envs import observation
@@ -48,7 +48,7 @@ from dp_gym.envs.observation import OBS_DIM, OBS_V1_DIM
 from dp_gym.envs.reset import EpisodeSampler
 from dp_gym.layout import Layout
 from dp_gym.libm import sincos
-from dp_gym.noise import SLOT_DIST, SLOT_MEAS, SLOT_MEAS_RESET, SLOT_PROCESS, SLOT_WAVE, SLOTS_PER_STEP, normal_pair
+from dp_gym.noise import SLOT_MEAS, SLOT_MEAS_RESET, SLOT_PROCESS, SLOTS_PER_STEP, normal_pair
 from dp_gym.simulator import rk4_substep
 
 MS = MAX_SETPOINTS
@@ -126,7 +126,6 @@ C_DT, C_SUB, C_PPER, C_HPER, C_WATCH, C_W, C_PSCALE, C_HSCALE = (
 PA_MODE, PA_ALPHA, PA_RATE, PA_M, PA_TFAIL = (ACT.off(f) for f in ("mode", "alpha", "rate", "m", "t_fail"))
 PA_B, PA_FMAX, PA_OK0, PA_OK1 = (ACT.off(f) for f in ("B", "f_max", "ok0", "ok1"))
 D_ON = P_DIST + disturbances.D_ON
-D_WAVE_GAIN = P_DIST + disturbances.D_WAVE_GAIN
 
 # --- the block scratch --------------------------------------------------------------------------
 #: envs per block: the scratch (about 100 rows of BLOCK float64) stays in the L1/L2 cache
@@ -143,7 +142,7 @@ SCRATCH = Layout("env.scratch", (
     ("vc", 2),  # earth-fixed current over the step [m/s]
     ("a_thr", 1),  # mean square of the clipped action
     ("nm", 3),  # measurement noise (standard normals)
-    ("nd", 12),  # disturbance noise: SLOT_DIST (6), SLOT_WAVE (6) (standard normals)
+    ("nd", N_DRAWS),  # disturbance noise (standard normals, dp_gym.disturbances.GROUPS)
     ("act", 1),  # 1.0 for rows to advance
     ("ref_cs", 2),  # cos, sin of the reference heading
     ("ds", DS_DIM),  # disturbance state (copied in and out only when disturbances are on)
@@ -309,6 +308,26 @@ def _put(dst, row, u0, W, w, act, m, every):
                 dst[row, u0 + j] = W[w + j]
 
 
+@numba.njit(inline="always", **_JIT)
+def _put_rows(table, S, u0, W, act, m, every):
+    """The state rows of ``table`` ((scratch row, state row, count) triples) back from the scratch (as
+    :func:`_put`)."""
+    for r in range(table.shape[0]):
+        w0 = np.uint64(table[r, 0])
+        s0 = np.uint64(table[r, 1])
+        for q in range(np.uint64(table[r, 2])):
+            _put(S, s0 + q, u0, W, (w0 + q) * np.uint64(BLOCK), act, m, every)
+
+
+@numba.njit(inline="always", **_JIT)
+def _every(act, m):
+    """Every one of the block's ``m`` envs is active (the copies can then skip the mask)."""
+    n_act = 0
+    for j in range(m):
+        n_act += act[j] != 0.0
+    return n_act == m
+
+
 @numba.njit(**_JIT)
 def _copy_out(W, S, i0, m, obs, aux, full_aux):
     """Masked write-back of the written state fields, the aux rows and the observation.
@@ -317,10 +336,7 @@ def _copy_out(W, S, i0, m, obs, aux, full_aux):
     ``info``: the other rows are memory traffic nobody reads).
     """
     act = W[W_ACT : W_ACT + m]
-    n_act = 0
-    for j in range(m):
-        n_act += act[j] != 0.0
-    every = n_act == m
+    every = _every(act, m)
     u0 = np.uint64(i0)
     B = np.uint64(BLOCK)
     if m < _FEW:
@@ -336,11 +352,7 @@ def _copy_out(W, S, i0, m, obs, aux, full_aux):
             for r in range(_OBS_COLS.shape[0]):
                 obs[u0 + j, _OBS_COLS[r, 1]] = W[_OBS_COLS[r, 0] * BLOCK + j]
         return
-    for r in range(_COPY_OUT.shape[0]):
-        w0 = np.uint64(_COPY_OUT[r, 0])
-        s0 = np.uint64(_COPY_OUT[r, 1])
-        for q in range(np.uint64(_COPY_OUT[r, 2])):
-            _put(S, s0 + q, u0, W, (w0 + q) * B, act, m, every)
+    _put_rows(_COPY_OUT, S, u0, W, act, m, every)
     for r in range(AUX_DIM if full_aux else 2):
         q = np.uint64(r if full_aux else (A_REW if r == 0 else A_TERM))
         _put(aux, q, u0, W, np.uint64(WA) + q * B, act, m, every)
@@ -360,15 +372,8 @@ def _copy_out(W, S, i0, m, obs, aux, full_aux):
 def _copy_back(W, S, i0, m, table):
     """Masked write-back of the state rows of ``table`` (as :func:`_copy_in`)."""
     act = W[W_ACT : W_ACT + m]
-    n_act = 0
-    for j in range(m):
-        n_act += act[j] != 0.0
-    u0 = np.uint64(i0)
-    for r in range(table.shape[0]):
-        w0 = np.uint64(table[r, 0])
-        s0 = np.uint64(table[r, 1])
-        for q in range(np.uint64(table[r, 2])):
-            _put(S, s0 + q, u0, W, (w0 + q) * np.uint64(BLOCK), act, m, n_act == m)
+    every = _every(act, m)
+    _put_rows(table, S, np.uint64(i0), W, act, m, every)
 
 
 @numba.njit(**_JIT)
@@ -472,61 +477,13 @@ def _noise(W, m, any_proc, any_meas):
         W[W_NM + 2 * BLOCK + j] = n5 if any_meas else 0.0
 
 
-@numba.njit(inline="always", **_JIT)
-def _three_pairs(W, row, j, key, base):
-    """Normal pairs at draws base, base + 2, base + 4 into scratch rows row .. row + 5 of env j."""
-    a, b = normal_pair(key, base)
-    c, d = normal_pair(key, base + np.uint64(2))
-    e, f = normal_pair(key, base + np.uint64(4))
-    W[row + j] = a
-    W[row + BLOCK + j] = b
-    W[row + 2 * BLOCK + j] = c
-    W[row + 3 * BLOCK + j] = d
-    W[row + 4 * BLOCK + j] = e
-    W[row + 5 * BLOCK + j] = f
-
-
 @numba.njit(**_JIT)
-def _disturbance_noise(W, m, wave_on):
-    """The disturbance processes' standard normals of this step for the whole block (vectorised;
-    no inner loops: LLVM vectorises innermost loops only)."""
-    for j in range(m):
-        key = np.uint64(W[W_KEY + j])
-        base = np.uint64(SLOTS_PER_STEP) * np.uint64(W[W_K + j])
-        _three_pairs(W, W_ND, j, key, base + np.uint64(SLOT_DIST))
-    if wave_on:
-        for j in range(m):
-            key = np.uint64(W[W_KEY + j])
-            base = np.uint64(SLOTS_PER_STEP) * np.uint64(W[W_K + j])
-            _three_pairs(W, W_ND + 6 * BLOCK, j, key, base + np.uint64(SLOT_WAVE))
-
-
-@numba.njit(**_JIT)
-def _disturb(W, m, P, wave_on):
-    """Disturbance forces, current and wave motion of the block (vectorised; the disturbance state is
-    in the scratch, copied in and masked out by the caller)."""
+def _disturb(W, m, P):
+    """Disturbance forces, current and measurement offsets of the block: the registered processes'
+    compiled stage (vectorised; the disturbance state is in the scratch, copied in and masked out by
+    the caller)."""
     K = dist_coefficients(P[P_DIST : P_DIST + D_DIM])
-    _disturbance_noise(W, m, wave_on)
-    B = BLOCK
-    for j in range(m):
-        s, c = sincos(W[W_X + 2 * B + j])
-        nd = W_ND + j
-        fx, fy, fn, vcx, vcy = disturbance_step(W, W_DS, B, j, K, W[nd], W[nd + B], W[nd + 2 * B], W[nd + 3 * B],
-                                                W[nd + 4 * B], W[nd + 5 * B], c, s, W[W_X + 3 * B + j],
-                                                W[W_X + 4 * B + j])
-        W[W_F + j] += fx
-        W[W_F + B + j] += fy
-        W[W_F + 2 * B + j] += fn
-        W[W_VC + j] = vcx
-        W[W_VC + B + j] = vcy
-    if wave_on:
-        for j in range(m):
-            nd = W_ND + j
-            w0, w1, w2 = wave_step(W, W_DS, B, j, K, W[nd + 6 * B], W[nd + 7 * B], W[nd + 8 * B], W[nd + 9 * B],
-                                   W[nd + 10 * B], W[nd + 11 * B])
-            W[W_WOFF + j] = w0
-            W[W_WOFF + B + j] = w1
-            W[W_WOFF + 2 * B + j] = w2
+    block_step(W, m, K, W_DS, W_ND, W_KEY, W_K, W_X, W_F, W_VC, W_WOFF, BLOCK)
 
 
 @numba.njit(**_JIT)
@@ -726,7 +683,6 @@ def _block_flags(W, m, off, count):
 def _step_block(actions, active, S, P, obs, aux, i0, m, W, fcmd, full_aux):
     mode = np.int64(P[P_ACT + PA_MODE])
     dist_on = P[D_ON] > 0.5
-    wave_on = P[D_WAVE_GAIN] > 0.0 or P[D_WAVE_GAIN + 2] > 0.0
     _copy_in(S, i0, m, W)
     for j in range(m):
         W[W_ACT + j] = 1.0 if active[i0 + j] else 0.0
@@ -757,7 +713,7 @@ def _step_block(actions, active, S, P, obs, aux, i0, m, W, fcmd, full_aux):
                 W[W_NM + q * BLOCK + j] = 0.0
     if dist_on:
         _copy_in(S, i0, m, W, _COPY_DIST)
-        _disturb(W, m, P, wave_on)
+        _disturb(W, m, P)
         _copy_back(W, S, i0, m, _COPY_DIST)
     # 3: RK4; 4: sensors at k + 1; 5: reference, reward, termination
     _rk4(W, m, P)
@@ -773,15 +729,9 @@ def _step_block(actions, active, S, P, obs, aux, i0, m, W, fcmd, full_aux):
 
 
 @numba.njit(**_JIT)
-def step_kernel(actions, active, S, P, obs, aux, W, full_aux=True):
-    """Advance every env with ``active[i]`` by one control step. Returns -1, or the first bad env.
-
-    Nothing is written when any active env's action is not finite. ``W`` is the block scratch
-    (:func:`scratch`), reused across calls; ``full_aux`` False writes only the reward and termination
-    rows of ``aux``.
-    """
-    n = S.shape[1]
-    na = actions.shape[1]
+def _first_bad_action(actions, active):
+    """-1, or the first active env whose action has a non-finite entry (a branch-free count first)."""
+    n, na = actions.shape
     bad = 0
     for i in range(n):
         for q in range(na):
@@ -791,6 +741,21 @@ def step_kernel(actions, active, S, P, obs, aux, W, full_aux=True):
             for q in range(na):
                 if active[i] and not math.isfinite(actions[i, q]):
                     return i
+    return -1
+
+
+@numba.njit(**_JIT)
+def step_kernel(actions, active, S, P, obs, aux, W, full_aux=True):
+    """Advance every env with ``active[i]`` by one control step. Returns -1, or the first bad env.
+
+    Nothing is written when any active env's action is not finite. ``W`` is the block scratch
+    (:func:`scratch`), reused across calls; ``full_aux`` False writes only the reward and termination
+    rows of ``aux``.
+    """
+    n = S.shape[1]
+    bad = _first_bad_action(actions, active)
+    if bad >= 0:
+        return bad
     fcmd = np.empty(MAX_THRUSTERS)
     for i0 in range(0, n, BLOCK):
         _step_block(actions, active, S, P, obs, aux, i0, min(BLOCK, n - i0), W, fcmd, full_aux)
@@ -803,16 +768,9 @@ def step_kernel_threads(actions, active, S, P, obs, aux, Wt, full_aux=True):
     thread, :func:`scratch` ``(numba.config.NUMBA_NUM_THREADS)``). Same results bit for bit: every
     block is computed by the same code, blocks touch disjoint envs."""
     n = S.shape[1]
-    na = actions.shape[1]
-    bad = 0
-    for i in range(n):
-        for q in range(na):
-            bad += active[i] and not math.isfinite(actions[i, q])
-    if bad:
-        for i in range(n):
-            for q in range(na):
-                if active[i] and not math.isfinite(actions[i, q]):
-                    return i
+    bad = _first_bad_action(actions, active)
+    if bad >= 0:
+        return bad
     nb = (n + BLOCK - 1) // BLOCK
     for b in numba.prange(nb):
         i0 = b * BLOCK
@@ -854,7 +812,8 @@ def reset_kernel(rows, S, P, obs, aux, W):
 # the compiled kernel module carries the hash it was compiled with, and a mismatch flushes every cached
 # kernel of these modules, so a stale cache can never index the wrong memory.
 
-KERNEL_MODULES = (layout, libm, noise, dynamics, simulator, actuators, disturbances, observation)
+KERNEL_MODULES = (layout, libm, noise, dynamics, simulator, actuators, disturbances, *disturbances.MODULES,
+                  observation)
 
 
 def source_fingerprint() -> int:
@@ -865,6 +824,7 @@ def source_fingerprint() -> int:
         h.update(Path(__file__ if mod is None else mod.__file__).read_bytes())
     for lay in (STATE, AUX, CFG, ACT, PARAMS, SCRATCH, dynamics.PARAMS, disturbances.PARAMS, disturbances.STATE):
         h.update(repr(lay.signature()).encode())
+    h.update(disturbances.SOURCE.encode())
     return int.from_bytes(h.digest()[:8], "little") >> 1
 
 

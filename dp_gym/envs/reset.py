@@ -44,7 +44,6 @@ class EpisodeSampler:
     def __init__(self, cfg: DPEnvConfig) -> None:
         self.cfg = cfg
         self.dist = disturbances.resolve(cfg)
-        self.wave_factor = disturbances.wave_stationary_factor(self.dist.block) if self.dist.wave_on else None
 
     def sample(self, rng: np.random.Generator, options: Mapping[str, Any] | None) -> dict[str, Any]:
         """A new episode drawn from ``rng`` with ``options`` applied, as named state fields.
@@ -137,13 +136,10 @@ class EpisodeSampler:
         woff = np.zeros(3)
         dist = self.dist
         if dist.active:
-            ds = disturbances.initial_state(dist, rng, self.wave_factor)
+            ds, woff = disturbances.initial_state(dist, rng)
             if "current" in options:
                 ds[disturbances.STATE.sl("cur")] = current
                 ds[disturbances.STATE.sl("cur_mean")] = current
-            if dist.wave_on:
-                g = dist.block[disturbances.PARAMS.sl("wave_gain")]
-                woff = g * ds[disturbances.DS_WAVE + 1 : disturbances.DS_WAVE + 6 : 2]
         return {
             "key": float(key),
             "x": np.concatenate([eta0, nu0]),
