@@ -10,10 +10,10 @@ import sys
 import textwrap
 import time
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
+from toy_policies import PPolicy  # tests/toy_policies.py
 
 from dp_gym.benchmark import cli, episodes, policies, suite
 from dp_gym.benchmark.scenarios import SUPPLY_SK, Scenario, register_scenario
@@ -25,48 +25,31 @@ TINY = register_scenario(Scenario(
 ), overwrite=True)
 
 
-class _Base:
-    def __init__(self, env: Any) -> None:
-        self.env = env
-
-    @classmethod
-    def from_env(cls, env: Any, **kwargs: Any) -> _Base:
-        return cls(env)
-
-
-class GoodPolicy(_Base):
-    def predict(self, obs, state=None, episode_start=None, deterministic=True):
-        obs = np.atleast_2d(obs)
-        a = np.zeros((obs.shape[0], 3), np.float32)
-        a[:, :2] = np.clip(-0.2 * (obs[:, 0:2] - obs[:, 4:6]), -1, 1)
-        return a, state
-
-
-class TransposedPolicy(GoodPolicy):
+class TransposedPolicy(PPolicy):
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         a, state = super().predict(obs, state, episode_start, deterministic)
         return a.T, state  # (3, n)
 
 
-class TwoColumnPolicy(GoodPolicy):
+class TwoColumnPolicy(PPolicy):
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         a, state = super().predict(obs, state, episode_start, deterministic)
         return a[:, :2], state
 
 
-class BoolPolicy(GoodPolicy):
+class BoolPolicy(PPolicy):
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         a, state = super().predict(obs, state, episode_start, deterministic)
         return a > 0, state
 
 
-class HangingPolicy(GoodPolicy):
+class HangingPolicy(PPolicy):
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         time.sleep(3600)
         return super().predict(obs, state, episode_start, deterministic)
 
 
-for _name, _cls in {"h_good": GoodPolicy, "h_transposed": TransposedPolicy, "h_two": TwoColumnPolicy,
+for _name, _cls in {"h_good": PPolicy, "h_transposed": TransposedPolicy, "h_two": TwoColumnPolicy,
                     "h_bool": BoolPolicy, "h_hang": HangingPolicy}.items():
     policies.register_policy_alias(_name, f"{__name__}:{_cls.__name__}", overwrite=True)
 

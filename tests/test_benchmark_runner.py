@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from toy_policies import PPolicy, ToyBase  # tests/toy_policies.py
 
 from dp_gym.benchmark import cli, episodes, policies, report, suite
 from dp_gym.benchmark.scenarios import (
@@ -39,17 +40,7 @@ NOISY_SCN = register_scenario(Scenario(
 ), overwrite=True)
 
 
-class _Base:
-    def __init__(self, env: Any, vessel: Any = None) -> None:
-        self.tau_max = env.unwrapped.vessel.tau_max
-        self.vessel = vessel
-
-    @classmethod
-    def from_env(cls, env: Any, **kwargs: Any) -> _Base:
-        return cls(env, **kwargs)
-
-
-class ConstPolicy(_Base):
+class ConstPolicy(ToyBase):
     """a = (0.5, 0, -0.25) always."""
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
@@ -57,7 +48,7 @@ class ConstPolicy(_Base):
         return np.tile(np.array([0.5, 0.0, -0.25], np.float32), (n, 1)), state
 
 
-class HalfConstPolicy(_Base):
+class HalfConstPolicy(ToyBase):
     """a = (0.25, 0, -0.125) always."""
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
@@ -65,17 +56,7 @@ class HalfConstPolicy(_Base):
         return np.tile(np.array([0.25, 0.0, -0.125], np.float32), (n, 1)), state
 
 
-class PPolicy(_Base):
-    """Proportional feedback on the measured position error (uses the noisy observation)."""
-
-    def predict(self, obs, state=None, episode_start=None, deterministic=True):
-        obs = np.atleast_2d(obs)
-        a = np.zeros((obs.shape[0], 3), np.float32)
-        a[:, :2] = np.clip(-0.2 * (obs[:, 0:2] - obs[:, 4:6]), -1, 1)
-        return a, state
-
-
-class NaNAfterPolicy(_Base):
+class NaNAfterPolicy(ToyBase):
     """NaN actions from the 11th call on (t = 1.0 s)."""
 
     def __init__(self, env: Any, vessel: Any = None) -> None:
@@ -91,7 +72,7 @@ class NaNAfterPolicy(_Base):
         return a, state
 
 
-class RaisingPolicy(_Base):
+class RaisingPolicy(ToyBase):
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         raise RuntimeError("controller exploded")
 
@@ -105,13 +86,13 @@ class SingleOnlyPolicy(PPolicy):
         return super().predict(obs, state, episode_start, deterministic)
 
 
-class BrokenBuild(_Base):
+class BrokenBuild(ToyBase):
     @classmethod
     def from_env(cls, env: Any, **kwargs: Any) -> BrokenBuild:
         raise RuntimeError("cannot build")
 
 
-class EstimatingPolicy(_Base):
+class EstimatingPolicy(ToyBase):
     """Zero thrust; its state holds the measured pose plus a fixed bias, exposed by estimate()."""
 
     bias = np.array([0.6, -0.8, 0.05])

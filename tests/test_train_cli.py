@@ -52,22 +52,26 @@ def fake_run(tmp_path) -> Path:
     return run
 
 
+#: (algo, one --params entry, what the refusal must say)
+BAD_PARAMS = (
+    ("ppo", "learning_rate=abc", "learning_rate must be a positive number or a schedule 'lin_<x>', got 'abc'"),
+    ("ppo", "n_envs=0", "n_envs must be an integer >= 1, got 0"),
+    ("ppo", "n_envs=true", "n_envs must be an integer"),
+    ("ppo", "gamma=1.5", "gamma must be in (0, 1]"),
+    ("ppo", "batch_size=6.5", "batch_size must be"),
+    ("ppo", "normalize=maybe", "normalize must be"),
+    ("ppo", "policy_kwargs=dict(net_arch=[64", "policy_kwargs"),
+    ("ppo", "noise_type=normal", "noise_type"),
+    ("ppo", "gamma", "--params expects KEY=VALUE"),
+    ("sac", "ent_coef=automatic", "ent_coef"),
+    ("sac", "train_freq=[1, 'hour']", "train_freq"),
+)
+
+
 def test_bad_values_named(tmp_path, capsys):
     out = tmp_path / "x"
-    _refused(capsys, ["--algo", "ppo", "--params", "learning_rate=abc", "--run-dir", str(out)],
-             "learning_rate must be a positive number or a schedule 'lin_<x>', got 'abc'")
-    _refused(capsys, ["--algo", "ppo", "--params", "n_envs=0", "--run-dir", str(out)],
-             "n_envs must be an integer >= 1, got 0")
-    _refused(capsys, ["--algo", "ppo", "--params", "n_envs=true", "--run-dir", str(out)], "n_envs must be an integer")
-    _refused(capsys, ["--algo", "ppo", "--params", "gamma=1.5", "--run-dir", str(out)], "gamma must be in (0, 1]")
-    _refused(capsys, ["--algo", "ppo", "--params", "batch_size=6.5", "--run-dir", str(out)], "batch_size must be")
-    _refused(capsys, ["--algo", "ppo", "--params", "normalize=maybe", "--run-dir", str(out)], "normalize must be")
-    _refused(capsys, ["--algo", "ppo", "--params", "policy_kwargs=dict(net_arch=[64", "--run-dir", str(out)],
-             "policy_kwargs")
-    _refused(capsys, ["--algo", "ppo", "--params", "noise_type=normal", "--run-dir", str(out)], "noise_type")
-    _refused(capsys, ["--algo", "ppo", "--params", "gamma", "--run-dir", str(out)], "--params expects KEY=VALUE")
-    _refused(capsys, ["--algo", "sac", "--params", "ent_coef=automatic", "--run-dir", str(out)], "ent_coef")
-    _refused(capsys, ["--algo", "sac", "--params", "train_freq=[1, 'hour']", "--run-dir", str(out)], "train_freq")
+    for algo, param, message in BAD_PARAMS:
+        _refused(capsys, ["--algo", algo, "--params", param, "--run-dir", str(out)], message)
     for n in ("0", "-5", "12.5"):
         _refused(capsys, ["--algo", "ppo", "-n", n, "--run-dir", str(out)], "-n/--n-timesteps must be a positive")
     _refused(capsys, ["--algo", "ppo", "--bench", "no_such_scenario", "--run-dir", str(out)],

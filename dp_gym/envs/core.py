@@ -578,6 +578,23 @@ def _ref_dof(a, w, base, t):
     return (base + a * (1.0 - c) if on else base), (a * w * s if on else 0.0), (a * w * w * c if on else 0.0)
 
 
+@numba.njit(inline="always", **_JIT)
+def _put_reference(W, j, eta_d, eta_d_dot, eta_d_ddot, c, s):
+    """Write env ``j``'s reference rows: eta_d and its two derivatives (3 each), cos and sin of psi_d."""
+    B = BLOCK
+    W[WA_ETA_D + j] = eta_d[0]
+    W[WA_ETA_D + B + j] = eta_d[1]
+    W[WA_ETA_D + 2 * B + j] = eta_d[2]
+    W[WA_ETA_D_DOT + j] = eta_d_dot[0]
+    W[WA_ETA_D_DOT + B + j] = eta_d_dot[1]
+    W[WA_ETA_D_DOT + 2 * B + j] = eta_d_dot[2]
+    W[WA_ETA_D_DDOT + j] = eta_d_ddot[0]
+    W[WA_ETA_D_DDOT + B + j] = eta_d_ddot[1]
+    W[WA_ETA_D_DDOT + 2 * B + j] = eta_d_ddot[2]
+    W[W_RCS + j] = c
+    W[W_RCS + B + j] = s
+
+
 @numba.njit(**_JIT)
 def _reference(W, m, P, moving):
     """Reference at t = k dt: the set-point in force plus a (1 - cos w t) per DOF (vectorised).
@@ -593,32 +610,14 @@ def _reference(W, m, P, moving):
             e0, d0, dd0 = _ref_dof(W[W_TRAJ + j], W[W_TRAJ + 3 * B + j], W[W_SPB + j], t)
             e1, d1, dd1 = _ref_dof(W[W_TRAJ + B + j], W[W_TRAJ + 4 * B + j], W[W_SPB + B + j], t)
             e2, d2, dd2 = _ref_dof(W[W_TRAJ + 2 * B + j], W[W_TRAJ + 5 * B + j], W[W_SPB + 2 * B + j], t)
-            W[WA_ETA_D + j] = e0
-            W[WA_ETA_D + B + j] = e1
-            W[WA_ETA_D + 2 * B + j] = e2
-            W[WA_ETA_D_DOT + j] = d0
-            W[WA_ETA_D_DOT + B + j] = d1
-            W[WA_ETA_D_DOT + 2 * B + j] = d2
-            W[WA_ETA_D_DDOT + j] = dd0
-            W[WA_ETA_D_DDOT + B + j] = dd1
-            W[WA_ETA_D_DDOT + 2 * B + j] = dd2
             sr, cr = sincos(e2)
             turning = W[W_TRAJ + 2 * B + j] != 0.0
-            W[W_RCS + j] = cr if turning else W[W_SPBC + j]
-            W[W_RCS + B + j] = sr if turning else W[W_SPBC + B + j]
+            _put_reference(W, j, (e0, e1, e2), (d0, d1, d2), (dd0, dd1, dd2),
+                           cr if turning else W[W_SPBC + j], sr if turning else W[W_SPBC + B + j])
     else:
         for j in range(m):
-            W[WA_ETA_D + j] = W[W_SPB + j]
-            W[WA_ETA_D + B + j] = W[W_SPB + B + j]
-            W[WA_ETA_D + 2 * B + j] = W[W_SPB + 2 * B + j]
-            W[WA_ETA_D_DOT + j] = 0.0
-            W[WA_ETA_D_DOT + B + j] = 0.0
-            W[WA_ETA_D_DOT + 2 * B + j] = 0.0
-            W[WA_ETA_D_DDOT + j] = 0.0
-            W[WA_ETA_D_DDOT + B + j] = 0.0
-            W[WA_ETA_D_DDOT + 2 * B + j] = 0.0
-            W[W_RCS + j] = W[W_SPBC + j]
-            W[W_RCS + B + j] = W[W_SPBC + B + j]
+            _put_reference(W, j, (W[W_SPB + j], W[W_SPB + B + j], W[W_SPB + 2 * B + j]), (0.0, 0.0, 0.0),
+                           (0.0, 0.0, 0.0), W[W_SPBC + j], W[W_SPBC + B + j])
 
 
 @numba.njit(**_JIT)
