@@ -63,12 +63,9 @@ class ExtendedReferencePolicy(BatchedPolicy):
     """Passive observer + backstepping with bias feedforward as an SB3-style policy (see module doc).
 
     Args:
-        vessel: model used by the observer and the law (certainty equivalence).
-        tau_max: the env's thrust limits [N, N, N m].
-        dt: the env's control step [s].
-        reference_mode: ``"setpoint"`` or ``"trajectory"`` (the env's ``config.reference``).
-        config: :class:`baselines.reference.ReferenceConfig` for the law, reference model and saturation
-            (default: ``configs/reference_paper.toml``, the paper's design values).
+        paper: the paper-literal :class:`baselines.reference.ReferencePolicy` that supplies the vessel model
+            (certainty equivalence), thrust limits, control step, reference mode, the law (45), its design
+            check and the reference model.
         observer: :class:`PassiveObserverConfig` (default: no wave filter; :meth:`from_env` sets ``w0``).
         bias_feedforward: subtract ``J^T b_hat`` from the paper's tau (default True; False gives the paper's law
             on the passive observer's estimates, for ablation).
@@ -78,26 +75,18 @@ class ExtendedReferencePolicy(BatchedPolicy):
     accepts_extra = True
 
     def __init__(
-        self,
-        vessel: Vessel,
-        tau_max: np.ndarray,
-        dt: float,
-        reference_mode: str = "setpoint",
-        config: ReferenceConfig | None = None,
-        observer: PassiveObserverConfig | None = None,
-        bias_feedforward: bool = True,
+        self, paper: ReferencePolicy, observer: PassiveObserverConfig | None = None, bias_feedforward: bool = True
     ) -> None:
-        # the paper-literal policy supplies the law (45), its design check and the reference model
-        self.paper = ReferencePolicy(vessel, tau_max, dt, reference_mode, config)
-        self.config = self.paper.config
-        self.vessel = vessel
-        self.tau_max = self.paper.tau_max
-        self.dt = self.paper.dt
-        self.reference_mode = reference_mode
-        self.controller = self.paper.controller
-        self.reference = self.paper.reference
+        self.paper = paper
+        self.config = paper.config
+        self.vessel = paper.vessel
+        self.tau_max = paper.tau_max
+        self.dt = paper.dt
+        self.reference_mode = paper.reference_mode
+        self.controller = paper.controller
+        self.reference = paper.reference
         self.observer_config = observer or PassiveObserverConfig()
-        self.observer = PassiveObserver(vessel, self.observer_config, self.dt)
+        self.observer = PassiveObserver(self.vessel, self.observer_config, self.dt)
         self.obs_gains: PassiveObserverGains = self.observer.gains
         self.bias_feedforward = bool(bias_feedforward)
         self.last_tau_command: np.ndarray | None = None  # (N, 3) unsaturated tau of the last call [N, N, N m]
@@ -111,20 +100,12 @@ class ExtendedReferencePolicy(BatchedPolicy):
         observer: PassiveObserverConfig | None = None,
         bias_feedforward: bool = True,
     ) -> ExtendedReferencePolicy:
-        """Build from a dp_gym env (or a VecEnv): its vessel (unless given), dt, thrust limits, reference type and
-        wave peak frequency (``w0 = 2 pi / wave_period`` if ``wave_height > 0``; overrides ``observer.w0``)."""
-        env_vessel: Vessel = env_attr(env, "vessel")
-        env_cfg = env_attr(env, "config")
-        obs_cfg = dataclasses.replace(observer or PassiveObserverConfig(), w0=wave_frequency_from_env(env_cfg))
-        return cls(
-            vessel=vessel if vessel is not None else env_vessel,
-            tau_max=env_vessel.tau_max,
-            dt=float(env_attr(env, "dt")),
-            reference_mode=str(env_cfg.reference),
-            config=config,
-            observer=obs_cfg,
-            bias_feedforward=bias_feedforward,
-        )
+        """Build from a dp_gym env (or a VecEnv): :meth:`ReferencePolicy.from_env` (its vessel unless given, dt,
+        thrust limits, reference type) and the wave peak frequency (``w0 = 2 pi / wave_period`` if
+        ``wave_height > 0``; overrides ``observer.w0``)."""
+        w0 = wave_frequency_from_env(env_attr(env, "config"))
+        obs_cfg = dataclasses.replace(observer or PassiveObserverConfig(), w0=w0)
+        return cls(ReferencePolicy.from_env(env, vessel, config), obs_cfg, bias_feedforward)
 
     def initial_state(self, obs: np.ndarray) -> np.ndarray:
         """State (N, 30) for episodes starting at observation ``obs`` (N, >=14)."""

@@ -200,43 +200,33 @@ def run_options(verbose: bool) -> Counter:
     return counts
 
 
+def _refusal(env: Any, action: Any) -> tuple[BaseException | None, bool]:
+    """The exception ``env.step(action)`` raised (None: accepted) and whether the env's state changed anyway."""
+    before = env._kernel.b.S.copy()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            env.step(action)
+        except Exception as e:
+            return e, not np.array_equal(env._kernel.b.S, before)
+    return None, False
+
+
 def run_actions(verbose: bool) -> Counter:
     counts: Counter = Counter()
-    for a in action_cases():
-        env = DPEnv()
+    cases = [(DPEnv, None, a) for a in action_cases()] + [(lambda: DPVectorEnv(3), idx, a)
+                                                          for idx, a in vector_action_cases()]
+    for make, idx, a in cases:
+        env = make()
         env.reset(seed=0)
-        before = env._kernel.b.S.copy()
-        exc = None
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            try:
-                env.step(a)
-            except Exception as e:
-                exc = e
-        kind = _classify(exc, ("action",))
-        counts[kind] += 1
-        if exc is not None and not np.array_equal(env._kernel.b.S, before):
-            counts["refused but state changed"] += 1
-        if verbose and kind != "clear":
-            print(f"  action {kind:8s} {a!r:.60s} -> {type(exc).__name__ if exc else ''}: {str(exc)[:90]}")
-    for idx, a in vector_action_cases():
-        venv = DPVectorEnv(3)
-        venv.reset(seed=0)
-        before = venv._kernel.b.S.copy()
-        exc = None
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            try:
-                venv.step(a)
-            except Exception as e:
-                exc = e
+        exc, changed = _refusal(env, a)
         kind = _classify(exc, ("action",) if idx is None else ("action", f"sub-env {idx}"))
         counts[kind] += 1
-        if exc is not None and not np.array_equal(venv._kernel.b.S, before):
-            counts["refused but state changed"] += 1
+        counts["refused but state changed"] += changed
         if verbose and kind != "clear":
-            print(f"  vector {kind:8s} {a!r:.60s} -> {type(exc).__name__ if exc else ''}: {str(exc)[:90]}")
-    return counts
+            label = "vector" if isinstance(env, DPVectorEnv) else "action"
+            print(f"  {label} {kind:8s} {a!r:.60s} -> {type(exc).__name__ if exc else ''}: {str(exc)[:90]}")
+    return +counts
 
 
 def main() -> None:

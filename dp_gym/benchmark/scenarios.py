@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -199,21 +199,10 @@ class Scenario:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly description (for the run folder's ``config.json``), with the resolved env config."""
-        return {
-            "name": self.name,
-            "env_id": self.env_id,
-            "duration": self.duration,
-            "description": self.description,
-            "tags": list(self.tags),
-            "env_kwargs": jsonable(self.env_kwargs),
-            "reset_options": jsonable(self.reset_options),
-            "eval_seeds": list(self.eval_seeds),
-            "train_seeds": [self.train_seeds.start, self.train_seeds.stop],
-            "policy_kwargs": jsonable(self.policy_kwargs),
-            "metric_kwargs": jsonable(self.resolved_metric_kwargs()),
-            "n_steps": self.n_steps,
-            "env_config": self.resolved_env_config(),
-        }
+        out = {f.name: jsonable(getattr(self, f.name)) for f in fields(self)}
+        out["train_seeds"] = [self.train_seeds.start, self.train_seeds.stop]
+        out["metric_kwargs"] = jsonable(self.resolved_metric_kwargs())
+        return {**out, "n_steps": self.n_steps, "env_config": self.resolved_env_config()}
 
 
 
@@ -263,18 +252,23 @@ def select_scenarios(selectors: Iterable[str] | None = None) -> list[Scenario]:
 # --- the built-in suite ---------------------------------------------------------------------------
 _DEG = math.pi / 180.0
 
-register_scenario(Scenario(
-    name="calm_station_keeping",
-    env_id=SUPPLY_SK,
+
+def _station_keeping(name: str, env_id: str, tags: tuple[str, ...], description: str, duration: float = 600.0,
+                     watch_radius: float = 3.0, env_kwargs: dict[str, Any] | None = None) -> Scenario:
+    """Station keeping at (0, 0, 0 deg): tags ``("station-keeping", *tags, "supply")``."""
+    return register_scenario(Scenario(
+        name=name, env_id=env_id, duration=duration, tags=("station-keeping", *tags, "supply"),
+        env_kwargs=env_kwargs or {}, reset_options={"setpoint": (0.0, 0.0, 0.0)},
+        metric_kwargs={"watch_radius": watch_radius}, description=description,
+    ))
+
+
+_station_keeping(
+    "calm_station_keeping", SUPPLY_SK, ("calm",),
+    "Supply vessel holding (0, 0, 0 deg) from a random start within 2 m / 5 deg; DGPS noise 1 m, "
+    "process noise 1 % of the thrust limits; no current.",
     duration=300.0,
-    tags=("station-keeping", "calm", "supply"),
-    reset_options={"setpoint": (0.0, 0.0, 0.0)},
-    metric_kwargs={"watch_radius": 3.0},
-    description=(
-        "Supply vessel holding (0, 0, 0 deg) from a random start within 2 m / 5 deg; DGPS noise 1 m, "
-        "process noise 1 % of the thrust limits; no current."
-    ),
-))
+)
 
 register_scenario(Scenario(
     name="box_test",
@@ -324,60 +318,43 @@ register_scenario(Scenario(
     ),
 ))
 
-register_scenario(Scenario(
-    name="dgps_noise_3m",
-    env_id=SUPPLY_SK,
-    duration=300.0,
-    tags=("station-keeping", "degraded-reference", "supply"),
-    env_kwargs={"position_std": 3.0},
-    reset_options={"setpoint": (0.0, 0.0, 0.0)},
-    metric_kwargs={"watch_radius": 3.0},
-    description="Calm station keeping with a degraded position reference: 3 m DGPS noise (std).",
-))
+_station_keeping(
+    "dgps_noise_3m", SUPPLY_SK, ("degraded-reference",),
+    "Calm station keeping with a degraded position reference: 3 m DGPS noise (std).",
+    duration=300.0, env_kwargs={"position_std": 3.0},
+)
 
-register_scenario(Scenario(
-    name="dgps_outage",
-    env_id=SUPPLY_SK,
-    duration=240.0,
-    tags=("station-keeping", "degraded-reference", "supply"),
-    env_kwargs={"outage_start": 60.0, "outage_end": 90.0},
-    reset_options={"setpoint": (0.0, 0.0, 0.0)},
-    metric_kwargs={"watch_radius": 3.0},
-    description=(
-        "Station keeping with a 30 s DGPS outage (t = 60-90 s) during which the last fix is held; drift_off "
-        "is measured over the outage. (In calm water a 60 s outage makes every classical controller drift "
-        "10-20 m chasing the frozen fix, worse than zero thrust; an outage-in-current scenario belongs with "
-        "the disturbance scenarios.)"
-    ),
-))
+_station_keeping(
+    "dgps_outage", SUPPLY_SK, ("degraded-reference",),
+    "Station keeping with a 30 s DGPS outage (t = 60-90 s) during which the last fix is held; drift_off "
+    "is measured over the outage. (In calm water a 60 s outage makes every classical controller drift "
+    "10-20 m chasing the frozen fix, worse than zero thrust; an outage-in-current scenario belongs with "
+    "the disturbance scenarios.)",
+    duration=240.0, env_kwargs={"outage_start": 60.0, "outage_end": 90.0},
+)
 
 _MISMATCH_SCHEDULE = [
     (0.0, 0.0, 0.0, 0.0),
     (20.0, 10.0, 10.0, 20.0 * _DEG),
     (150.0, 0.0, 0.0, 0.0),
 ]
-register_scenario(Scenario(
-    name="model_mismatch_plus",
-    env_id=SUPPLY_SK,
-    duration=300.0,
-    tags=("setpoint", "robustness", "mismatch", "supply"),
-    reset_options={"setpoints": _MISMATCH_SCHEDULE},
-    policy_kwargs={"model_error": {"m_scale": 1.2, "d_scale": 0.8}},
-    description=(
-        "Set-point changes (10, 10) m / 20 deg and back with the controller's model wrong: M +20 %, D -20 % "
-        "(model-free policies are unaffected)."
-    ),
-))
 
-register_scenario(Scenario(
-    name="model_mismatch_minus",
-    env_id=SUPPLY_SK,
-    duration=300.0,
-    tags=("setpoint", "robustness", "mismatch", "supply"),
-    reset_options={"setpoints": _MISMATCH_SCHEDULE},
-    policy_kwargs={"model_error": {"m_scale": 0.8, "d_scale": 1.2}},
-    description="As model_mismatch_plus with M -20 %, D +20 %.",
-))
+
+def _model_mismatch(name: str, m_scale: float, d_scale: float, description: str) -> Scenario:
+    """Set-point changes with the policy's model wrong: ``M`` times ``m_scale``, ``D`` times ``d_scale``."""
+    return register_scenario(Scenario(
+        name=name, env_id=SUPPLY_SK, duration=300.0, tags=("setpoint", "robustness", "mismatch", "supply"),
+        reset_options={"setpoints": _MISMATCH_SCHEDULE},
+        policy_kwargs={"model_error": {"m_scale": m_scale, "d_scale": d_scale}}, description=description,
+    ))
+
+
+_model_mismatch(
+    "model_mismatch_plus", 1.2, 0.8,
+    "Set-point changes (10, 10) m / 20 deg and back with the controller's model wrong: M +20 %, D -20 % "
+    "(model-free policies are unaffected).",
+)
+_model_mismatch("model_mismatch_minus", 0.8, 1.2, "As model_mismatch_plus with M -20 %, D +20 %.")
 
 register_scenario(Scenario(
     name="aggressive_setpoint",
@@ -395,38 +372,28 @@ register_scenario(Scenario(
 # --- disturbances (the disturbance issue): the disturbed ids, each at a constant set-point ---------------
 
 
-def _station_keeping_in(name: str, env_id: str, tags: tuple[str, ...], description: str, duration: float = 600.0,
-                        watch_radius: float = 3.0) -> Scenario:
-    """Station keeping at (0, 0, 0 deg) in one of the disturbed ids."""
-    return register_scenario(Scenario(
-        name=name, env_id=env_id, duration=duration, tags=("station-keeping", "disturbance", *tags, "supply"),
-        reset_options={"setpoint": (0.0, 0.0, 0.0)}, metric_kwargs={"watch_radius": watch_radius},
-        description=description,
-    ))
-
-
-_station_keeping_in(
-    "current", "dp_gym/SupplyCurrent-v0", ("current",),
+_station_keeping(
+    "current", "dp_gym/SupplyCurrent-v0", ("disturbance", "current"),
     "Station keeping in a 0.5 m/s current towards the north-east (slow Gauss-Markov variation: 0.05 m/s, "
     "5 deg, T = 600 s); 1 s thrust dynamics. A law without integral action or bias estimation keeps an offset.",
 )
-_station_keeping_in(
-    "current_wind", "dp_gym/SupplyCurrentWind-v0", ("current", "wind"),
+_station_keeping(
+    "current_wind", "dp_gym/SupplyCurrentWind-v0", ("disturbance", "current", "wind"),
     "As current, plus a 12 m/s wind (towards 60 deg) with 1.5 m/s gusts (T = 30 s).",
 )
-_station_keeping_in(
-    "moderate_sea", "dp_gym/SupplyModerateSea-v0", ("waves",),
+_station_keeping(
+    "moderate_sea", "dp_gym/SupplyModerateSea-v0", ("disturbance", "waves"),
     "Moderate sea (Hs 2.5 m, Tp 8 s): wave-frequency motion on the position reference, current, wind and a "
     "slowly varying drift bias (mean 5 % of the limits).",
     watch_radius=5.0,
 )
-_station_keeping_in(
-    "rough_sea", "dp_gym/SupplyRoughSea-v0", ("waves",),
+_station_keeping(
+    "rough_sea", "dp_gym/SupplyRoughSea-v0", ("disturbance", "waves"),
     "Rough sea (Hs 5 m, Tp 11 s), 18 m/s wind with 3 m/s gusts, drift bias 8 % of the limits.",
     watch_radius=5.0,
 )
-_station_keeping_in(
-    "thruster_failure", "dp_gym/SupplyThrusterFailure-v0", ("actuators",),
+_station_keeping(
+    "thruster_failure", "dp_gym/SupplyThrusterFailure-v0", ("disturbance", "actuators"),
     "Thruster-level allocation in a 0.5 m/s current; the forward tunnel thruster and the starboard main propeller "
     "fail at t = 60 s (the allocation redistributes over the remaining four).",
     duration=300.0,
