@@ -23,6 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from dp_gym.registry import lookup
+
 G: float = 9.81
 """Acceleration of gravity used by the Bis system [m/s^2] (the paper's value)."""
 
@@ -483,10 +485,7 @@ def get_vessel(name: str | Vessel | Mapping[str, Any]) -> Vessel:
         return name
     if isinstance(name, Mapping):
         return Vessel.from_dict(name)
-    try:
-        return VESSELS[name]
-    except KeyError:
-        raise ValueError(f"unknown vessel {name!r}; valid names: {sorted(VESSELS)}") from None
+    return lookup(VESSELS, name, "vessel")
 
 
 __all__ = ["G", "BisScale", "ThrusterConfig", "Vessel", "supply_thrusters", "tanker_thrusters", "tunnels_and_mains",

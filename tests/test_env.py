@@ -174,7 +174,7 @@ def test_bad_actions_raise_and_leave_state_untouched(bad):
         ({"position_std": -1.0}, "position_std"),
         ({"dt": 0.0}, "dt"),
         ({"position_rate_hz": 3.0}, "whole"),
-        ({"vessel": "ferry"}, "valid names"),
+        ({"vessel": "ferry"}, "valid vessels"),
         ({"reference": "wiggle"}, "reference"),
         ({"reward_weights": (1.0, 0.0)}, "3 entries"),
         ({"watch_radius": float("nan")}, "finite"),

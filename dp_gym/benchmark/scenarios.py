@@ -31,6 +31,7 @@ import numpy as np
 
 from dp_gym.capability.scenarios import CAPABILITY_SCENARIOS
 from dp_gym.records import jsonable
+from dp_gym.registry import lookup
 
 SUPPLY_SK = "dp_gym/SupplyStationKeeping-v0"
 SUPPLY_TRACKING = "dp_gym/SupplyTracking-v0"
@@ -223,10 +224,7 @@ def get_scenario(name: str | Scenario) -> Scenario:
     """Look a scenario up by name; an unknown name raises ``KeyError`` listing the valid names."""
     if isinstance(name, Scenario):
         return name
-    try:
-        return SCENARIOS[name]
-    except KeyError:
-        raise KeyError(f"unknown scenario {name!r}; valid scenarios: {', '.join(sorted(SCENARIOS))}") from None
+    return lookup(SCENARIOS, name, "scenario", KeyError)
 
 
 def select_scenarios(selectors: Iterable[str] | None = None) -> list[Scenario]:

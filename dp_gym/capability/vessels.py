@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from dp_gym.registry import lookup
 from dp_gym.vessel import MOORED_TANKER, SUPPLY_VESSEL, ThrusterConfig, Vessel
 
 WIND_AREA_FRONTAL_PER_L2 = 0.03  # the simulator's default A_F = 0.03 L^2 (dp_gym.disturbances.resolve)
@@ -177,11 +178,7 @@ def get_capability_vessel(name: str | CapabilityVessel) -> CapabilityVessel:
     """``"supply"`` or ``"tanker"`` (a :class:`CapabilityVessel` passes through)."""
     if isinstance(name, CapabilityVessel):
         return name
-    try:
-        return CAPABILITY_VESSELS[name]
-    except KeyError:
-        raise ValueError(f"unknown vessel {name!r} for the capability analysis; valid: {sorted(CAPABILITY_VESSELS)}"
-                         ) from None
+    return lookup(CAPABILITY_VESSELS, name, "capability vessel")
 
 
 __all__ = ["CAPABILITY_VESSELS", "SUPPLY", "TANKER", "CapabilityVessel", "Hull", "get_capability_vessel"]

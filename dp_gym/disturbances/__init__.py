@@ -18,12 +18,13 @@ at import,
 All processes are seeded from the env's noise stream (:mod:`dp_gym.noise`) and are off by default (the
 paper-faithful ids). Each is discretised *exactly* over the control step ``dt``, so statistics do not
 depend on ``dt``. To add a process: a module here building a ``Process``, its entry in
-:data:`PROCESSES`, its config fields in :class:`dp_gym.envs.config.DPEnvConfig` (and their rules in
-:mod:`dp_gym.envs.validation`).
+:data:`PROCESSES`, its config fields in :class:`dp_gym.envs.config.DPEnvConfig` (the dataclass field and
+its docstring line) and their rules in :data:`dp_gym.envs.validation.CONFIG_RULES`; nothing in the kernel.
 """
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 
 import numba
@@ -39,7 +40,7 @@ from dp_gym.noise import DIST_PAIRS, SLOTS_PER_STEP, normal_pair
 #: the registered processes, in order (the order of their noise draws and of their initial draws)
 PROCESSES: tuple[Process, ...] = (current.PROCESS, bias.PROCESS, wind.PROCESS, waves.PROCESS)
 #: the modules the compiled stage is built from (part of the kernel's cache fingerprint)
-MODULES = (current, bias, wind, waves)
+MODULES = tuple(dict.fromkeys(sys.modules[p.step.py_func.__module__] for p in PROCESSES))
 
 #: the disturbance parameter block (inside the env parameter vector): the on flag, then every process's
 PARAMS = Layout("disturbances.params", (("on", 1), *(f for p in PROCESSES for f in p.params.fields)))
