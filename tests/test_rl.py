@@ -12,11 +12,14 @@ pytest.importorskip("stable_baselines3")
 pytest.importorskip("sb3_contrib")
 pytest.importorskip("yaml")
 
+import gymnasium as gym
+
 import dp_gym  # noqa: F401
-from baselines.rl.policy import ObsPipeline, ObsSpec, PipelineVecEnv, SB3Policy
+from baselines.rl.policy import ObsSpec, PipelineVecEnv, SB3Policy, command, make_pipeline
 from baselines.rl.train import ConfigError, evaluate, load_hyperparams, main, train
 from dp_gym.benchmark.episodes import run_batch
 from dp_gym.benchmark.scenarios import SUPPLY_SK, Scenario, register_scenario
+from dp_gym.envs.config import DPEnvConfig
 
 ENV_ID = "dp_gym/SupplyStationKeeping-v0"
 TINY = {"n_envs": 2, "eval_freq": 256, "n_eval_episodes": 2, "eval_max_episode_steps": 40, "checkpoint_freq": 256,
@@ -99,32 +102,47 @@ def test_batched_equals_single_and_episode_start(runs):
     np.testing.assert_allclose(st_fresh, st_reset, atol=1e-6)
 
 
-def test_training_pipeline_matches_inference():
+def _streams(case: str):
+    """A training VecEnv (PipelineVecEnv over a raw VecEnv), an identical raw VecEnv and a second pipeline."""
+    from baselines.rl.randomization import Randomization, RandomizedVecEnv
     from dp_gym.sb3 import DPSB3VecEnv
 
-    base = DPSB3VecEnv(2, env_id=ENV_ID, max_episode_steps=30)
-    spec = ObsSpec("observer", n_stack=2, stack_stride=2)
-    venv = PipelineVecEnv(base, ObsPipeline(spec, base.vessel, base.dt))
-    pipe = ObsPipeline(spec, base.vessel, base.dt)
+    if case == "observer_stack":
+        spec = ObsSpec("observer", n_stack=2, stack_stride=2)
+        raw = [DPSB3VecEnv(2, env_id=ENV_ID, max_episode_steps=30) for _ in range(2)]
+    else:
+        spec = (ObsSpec("extended_integral", "reference") if case == "extended_integral"
+                else ObsSpec("extended", "reference", residual="reference"))
+        raw = [RandomizedVecEnv(2, DPEnvConfig.from_dict(gym.spec(ENV_ID).kwargs), Randomization(p_waves=1.0), 25)
+               for _ in range(2)]
+    cfg = raw[0].config if hasattr(raw[0], "config") else None
+    pipes = [make_pipeline(spec, raw[0].vessel, raw[0].dt, cfg) for _ in range(2)]
+    return PipelineVecEnv(raw[0], pipes[0]), raw[1], pipes[1]
+
+
+@pytest.mark.parametrize("case", ["observer_stack", "extended_integral", "residual"])
+def test_training_pipeline_matches_inference(case):
+    """Training (PipelineVecEnv) and inference (the pipeline on the same raw stream, the env stepped with the
+    pipeline's applied command) agree, terminal observations included."""
+    venv, raw_env, pipe = _streams(case)
     venv.seed(3)
-    feats = venv.reset()
-    raw_env = DPSB3VecEnv(2, env_id=ENV_ID, max_episode_steps=30)
     raw_env.seed(3)
-    raw = raw_env.reset()
+    feats, raw = venv.reset(), raw_env.reset()
     f2, st = pipe.observe(raw, None)
     np.testing.assert_allclose(feats, f2)
     rng = np.random.default_rng(0)
     for _ in range(35):
         a = rng.uniform(-1, 1, (2, 3)).astype(np.float32)
         feats, _, _, infos = venv.step(a)
+        applied = command(pipe, st, a)
         st = pipe.act(st, raw, a)
-        raw, _, done2, infos2 = raw_env.step(a)
+        raw, _, done2, infos2 = raw_env.step(applied)
         if done2.any():
             i = int(np.flatnonzero(done2)[0])
             ft, _ = pipe.observe(infos2[i]["terminal_observation"][None], st[i : i + 1])
-            np.testing.assert_allclose(infos[i]["terminal_observation"], ft[0], rtol=1e-6)
+            np.testing.assert_allclose(infos[i]["terminal_observation"], ft[0], rtol=1e-6, atol=1e-6)
         f2, st = pipe.observe(raw, st, done2)
-        np.testing.assert_allclose(feats, f2, rtol=1e-6, atol=1e-7)
+        np.testing.assert_allclose(feats, f2, rtol=1e-6, atol=1e-6)
 
 
 def test_evaluation_deterministic(runs):

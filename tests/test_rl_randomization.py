@@ -15,7 +15,7 @@ pytest.importorskip("yaml")
 
 import dp_gym  # noqa: F401
 from baselines.rl import features
-from baselines.rl.policy import ObsPipeline, ObsSpec, PipelineVecEnv, SB3Policy, make_pipeline
+from baselines.rl.policy import ObsPipeline, ObsSpec, SB3Policy, make_pipeline
 from baselines.rl.randomization import (
     CONTEXT,
     CONTEXT_DIM,
@@ -232,30 +232,6 @@ def test_integral_features_closed_form():
     expect = T * (1 - (1 - dt / T) ** k) / T
     np.testing.assert_allclose(feats[:, -3], [1.0 * expect, 2.0 * expect], rtol=1e-5)
     np.testing.assert_allclose(feats[:, -2:], 0.0, atol=1e-7)
-
-
-def test_training_pipeline_matches_inference_extended():
-    """Training (RandomizedVecEnv + PipelineVecEnv) and inference (the pipeline on the same raw stream) agree."""
-    base = _base()
-    spec = ObsSpec("extended_integral", "reference")
-    venv = PipelineVecEnv(RandomizedVecEnv(2, base, Randomization(p_waves=1.0), 25),
-                          make_pipeline(spec, base.vessel, base.dt, base))
-    raw_env = RandomizedVecEnv(2, base, Randomization(p_waves=1.0), 25)
-    pipe = make_pipeline(spec, base.vessel, base.dt, base)
-    venv.seed(4)
-    raw_env.seed(4)
-    feats, raw = venv.reset(), raw_env.reset()
-    f2, st = pipe.observe(raw, None)
-    np.testing.assert_allclose(feats, f2)
-    rng = np.random.default_rng(0)
-    for _ in range(30):
-        a = rng.uniform(-1, 1, (2, 3)).astype(np.float32)
-        feats, _, _, _ = venv.step(a)
-        st = pipe.act(st, raw, a)
-        raw_env.step_async(a)
-        raw, _, done, _ = raw_env.step_wait()
-        f2, st = pipe.observe(raw, st, done)
-        np.testing.assert_allclose(feats, f2, rtol=1e-6, atol=1e-6)
 
 
 # --- recipes: every new one trains for a tiny budget -----------------------------------------------------

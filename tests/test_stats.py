@@ -234,7 +234,7 @@ def test_seed_pooled_bootstrap_closed_forms() -> None:
     out = st.seed_pooled_bootstrap({"a": flat, "b": flat}, n_boot=2000, seed=0)
     assert out["estimate"] == 20.0 and out["low"] < 20.0 < out["high"]
     assert st.seed_pooled_bootstrap({"a": flat[:, :1]}, n_boot=200)["high"] == 0.0  # one member, constant
-    with pytest.raises(ValueError, match="same M"):
+    with pytest.raises(ValueError, match="same number of columns"):
         st.seed_pooled_bootstrap([np.ones((3, 2)), np.ones((3, 3))])
     with pytest.raises(ValueError, match="NaN"):
         st.seed_pooled_bootstrap([np.array([[np.nan, 1.0]])])

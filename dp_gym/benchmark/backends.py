@@ -233,7 +233,7 @@ class RayBackend:
         if self.address:
             ray.init(address=self.address, **kw)
         else:
-            ray.init(num_cpus=self.workers, **kw)
+            ray.init(address="local", num_cpus=self.workers, **kw)  # a new local Ray even if `ray start` runs here
         return True
 
     def run(self, units: Sequence[WorkUnit], run_dir: str, cost_weights: CostWeights | None, rule: TimeoutRule,

@@ -221,6 +221,21 @@ def stratified_bootstrap_ci(
     return estimate, float(lo), float(hi)
 
 
+def _score_strata(strata: Mapping[str, Any] | Sequence[Any], name: str) -> list[np.ndarray]:
+    """The non-empty strata as float (n_s, P) arrays (a 1-D stratum is one column); ``ValueError`` naming
+    ``name`` when none is left, the column counts differ or a value is NaN."""
+    groups = [np.asarray(g, dtype=np.float64) for g in (strata.values() if isinstance(strata, Mapping) else strata)]
+    groups = [g if g.ndim == 2 else g[:, None] for g in groups if g.size]
+    if not groups:
+        raise ValueError(f"{name} needs at least one non-empty stratum")
+    if any(g.shape[1] != groups[0].shape[1] for g in groups):
+        raise ValueError(f"{name}: every stratum must have the same number of columns (policies or training "
+                         f"seeds), got {[g.shape for g in groups]}")
+    if any(np.isnan(g).any() for g in groups):
+        raise ValueError(f"{name} values must not be NaN (score failed episodes first)")
+    return groups
+
+
 def paired_bootstrap(
     strata: Mapping[str, np.ndarray] | Sequence[np.ndarray],
     n_boot: int = 2000,
@@ -237,16 +252,7 @@ def paired_bootstrap(
     ``IQM_a - IQM_b`` from the same replicates, and ``reps (n_boot, P)``.
     """
     _check_boot(n_boot, confidence)
-    groups = [np.asarray(g, dtype=np.float64) for g in (strata.values() if isinstance(strata, Mapping) else strata)]
-    groups = [g if g.ndim == 2 else g[:, None] for g in groups if g.size]
-    if not groups:
-        raise ValueError("paired_bootstrap needs at least one non-empty stratum")
-    p = groups[0].shape[1]
-    for g in groups:
-        if g.shape[1] != p:
-            raise ValueError(f"every stratum must have the same number of policies, got {[x.shape for x in groups]}")
-        if np.isnan(g).any():
-            raise ValueError("paired_bootstrap values must not be NaN (score failed episodes first)")
+    groups = _score_strata(strata, "paired_bootstrap")
     pooled = np.concatenate(groups, axis=0)
     est = _iqm_axis(pooled, axis=0)
     rng = np.random.default_rng(seed)
@@ -279,13 +285,8 @@ def seed_pooled_bootstrap(
     ``members`` (M) and ``reps`` (n_boot,).
     """
     _check_boot(n_boot, confidence)
-    groups = [np.asarray(g, dtype=np.float64) for g in (strata.values() if isinstance(strata, Mapping) else strata)]
-    groups = [g if g.ndim == 2 else g[:, None] for g in groups if g.size]
-    if not groups:
-        raise ValueError("seed_pooled_bootstrap needs at least one non-empty stratum")
+    groups = _score_strata(strata, "seed_pooled_bootstrap")
     m = groups[0].shape[1]
-    if any(g.shape[1] != m for g in groups) or any(np.isnan(g).any() for g in groups):
-        raise ValueError(f"every stratum must be (n_s, M) with the same M and no NaN, got {[g.shape for g in groups]}")
     est = iqm(np.concatenate([g.ravel() for g in groups]))
     rng = np.random.default_rng(seed)
     members = rng.integers(0, m, size=(n_boot, m))
