@@ -132,6 +132,9 @@ def test_max_wall_time_stops_and_finalises(tmp_path):
     assert cfg["observation"]["residual"] == "reference" and cfg["observation"]["residual_scale"] == 0.3
     pol = SB3Policy.from_path(run)
     assert isinstance(pol.pipeline, ResidualPipeline)
+    import torch
+
+    assert torch.get_num_threads() == 1  # inference on a few rows: one thread per process (no oversubscription)
     env = DPVectorEnv(2, config=_config(SK), with_info=False)
     obs, _ = env.reset(seed=[0, 1])
     a, state = pol.predict(obs, None, np.ones(2, bool))

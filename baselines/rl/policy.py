@@ -348,6 +348,12 @@ class SB3Policy(BatchedPolicy):
 
     def _setup(self, model: Any, algo: str, spec: ObsSpec, vessel: Any, dt: float, norm: Any,
                env_config: Any = None) -> None:
+        import torch
+
+        # a forward pass over a few rows is fastest on one thread; parallel runs come from processes (the
+        # benchmark's workers, Ray tasks), and several processes each using every core oversubscribe them (10x
+        # slower here with two workers)
+        torch.set_num_threads(1)
         self.model, self.algo, self.spec = model, algo, spec
         self.pipeline = make_pipeline(spec, vessel, dt, env_config)
         self.obs_rms = None
