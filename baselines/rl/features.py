@@ -190,14 +190,14 @@ class ExtendedPipeline:
 
         obs = np.atleast_2d(np.asarray(obs, dtype=np.float64))
         st, _ = restart_rows(self, obs, state, episode_start)
-        base, _ = self.base.observe(obs, None)
+        base = self.base.step_features(obs)  # stateless: no observer initialisation per step
         eta_hat, nu_hat, b_hat = split_state(st[:, self.X])
         ph = eta_hat[:, 2]
         est = np.empty((obs.shape[0], 9))
         est[:, 0:3] = rotate_T(ph, _error(obs, eta_hat))  # body-frame position error; heading error unrotated
         est[:, 3:6] = nu_hat
         est[:, 6:9] = rotate_T(ph, b_hat) / self.tau_max  # J^T(psi_hat) b_hat / tau_max
-        parts = [base[:, : self.base_dim].astype(np.float64), est]
+        parts = [base[:, : self.base_dim], est]
         if self.integral:
             parts.append(_integral_features(st[:, 16:], ph))
         return np.concatenate(parts, axis=1).astype(np.float32), st

@@ -152,6 +152,11 @@ class ObsPipeline:
         est[:, 3:] = x_hat[:, 3:6]
         return np.concatenate([base, est], axis=1)
 
+    def step_features(self, obs: np.ndarray) -> np.ndarray:
+        """The per-step features (``features``) of raw observations, without the estimate or the stack
+        (N, frame_dim - 6 with an observer) float64: stateless."""
+        return self._frame(as_batch(obs, extra=True), None)
+
     @staticmethod
     def measurement(obs: np.ndarray) -> np.ndarray:
         return split(obs, extra=True).y
