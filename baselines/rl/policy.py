@@ -267,6 +267,13 @@ class PipelineVecEnv(_vec_env_wrapper_base()):  # type: ignore[misc]
         self._state: np.ndarray | None = None
         self._raw: np.ndarray | None = None
 
+    @property
+    def raw_obs(self) -> np.ndarray:
+        """The inner env's last observation (N, obs_dim), before the pipeline."""
+        if self._raw is None:
+            raise RuntimeError("reset the env first")
+        return self._raw
+
     def reset(self) -> np.ndarray:
         raw = self.venv.reset()
         feats, self._state = self.pipeline.observe(raw, None)

@@ -84,6 +84,10 @@ PROJECT_KEYS: dict[str, Any] = {
     "reward_kwargs": {},  # benchmark_v2 settings (baselines.rl.reward.BenchmarkReward: scale, form, lop_cost, ...)
     "eval_scenarios": [],  # v2-suite scenarios scored during training (baselines.rl.callbacks); []: none
     "eval_scenario_seeds": 2,  # seeds per scenario of that evaluation (disjoint from the benchmark's)
+    "bc_teacher": "none",  # none | reference | extended: behaviour-cloned start of a pure policy (baselines.rl.clone)
+    "bc_steps": 2000,  # demonstration steps per env of the cloned start
+    "bc_epochs": 10,  # epochs of the cloned start's fit over the demonstrations
+    "bc_learning_rate": 1.0e-3,  # Adam step of that fit
 }
 RUN_KEYS: dict[str, Any] = {**ZOO_KEYS, **PROJECT_KEYS}
 # rl_zoo3 keys that dp-gym train does not implement (refused by name rather than ignored)
@@ -334,12 +338,14 @@ def _named(where: str, fn: Any, *args: Any, prefix: str = "") -> Any:
 
 def _check_dp_gym(hp: dict[str, Any], where: str) -> None:
     """The dp_gym keys: observation / residual spec, randomisation, reward, evaluation scenarios, env kwargs."""
+    from baselines.rl.clone import check_clone  # optional: the rl extra (stable_baselines3)
     from baselines.rl.policy import spec_from_hyperparams  # optional: the rl extra (stable_baselines3)
     from baselines.rl.randomization import parse_randomization  # optional: the rl extra (stable_baselines3)
     from baselines.rl.reward import REWARDS, BenchmarkReward  # optional: the rl extra (stable_baselines3)
 
     _named(where, spec_from_hyperparams, hp)
     _named(where, parse_randomization, hp["randomization"])
+    _named(where, check_clone, hp)
     if hp["reward"] not in REWARDS:
         raise ConfigError(f"{where}: reward must be one of {list(REWARDS)}, got {hp['reward']!r}")
     if not isinstance(hp["reward_kwargs"] or {}, dict):

@@ -118,14 +118,21 @@ def train(
     device: str = "cpu",
     command: str | None = None,
     on_eval: Callable[[int, float], None] | None = None,
+    torch_threads: int = 1,
 ) -> Path:
     """Train and return the run folder (see module doc). ``resume`` continues a run folder to its budget
-    (``overrides`` may then only raise ``n_timesteps``); ``on_eval(timesteps, mean_return)`` after each evaluation."""
+    (``overrides`` may then only raise ``n_timesteps``); ``on_eval(timesteps, mean_return)`` after each evaluation.
+    A new run whose recipe names a ``bc_teacher`` starts from a behaviour-cloned network
+    (:func:`baselines.rl.clone.clone_start`, ``clone.json``); ``torch_threads``: torch's intra-op threads (1: two
+    runs side by side on two cores; 2: one run alone)."""
     import torch
 
     from baselines.rl.callbacks import RunCallback, save_model  # optional: the rl extra (stable_baselines3)
+    from baselines.rl.clone import clone_start  # optional: the rl extra (stable_baselines3)
 
-    torch.set_num_threads(1)
+    if isinstance(torch_threads, bool) or not isinstance(torch_threads, int) or torch_threads < 1:
+        raise ConfigError(f"torch_threads must be a positive integer, got {torch_threads!r}")
+    torch.set_num_threads(torch_threads)
     t0 = time.time()
     if resume is not None:
         cfg = load_run(resume)
@@ -157,6 +164,8 @@ def train(
 
         model = cls(hp["policy"], env, seed=seed, verbose=verbose, tensorboard_log=tb_log, device=device,
                     **algo_kwargs(algo, hp))
+        if hp.get("bc_teacher", "none") != "none":  # runs from before the key have none
+            clone_start(model, env, hp, run, progress=progress_bar)
     remaining = int(hp["n_timesteps"]) - int(model.num_timesteps)
     cb = RunCallback(run, env_id, hp, algo, t0, on_eval)
     if remaining > 0:

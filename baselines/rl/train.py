@@ -65,6 +65,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--tensorboard", action="store_true", help="log to RUN/tb")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--device", default="cpu")
+    p.add_argument("--torch-threads", type=int, default=1, metavar="N",
+                   help="torch intra-op threads of a single run (default 1: two runs side by side on two cores)")
     p.add_argument("-v", "--verbose", type=int, default=0)
     p.add_argument("--bench", nargs="*", metavar="SCENARIO",
                    help="after training, score the run on these scenarios (default calm_station_keeping) "
@@ -141,6 +143,8 @@ def _check_backend(args: argparse.Namespace) -> None:
 
 
 def _check_bench_and_device(args: argparse.Namespace) -> None:
+    if args.torch_threads < 1:
+        raise ConfigError(f"--torch-threads must be >= 1, got {args.torch_threads}")
     if args.bench_seeds < 1:
         raise ConfigError(f"--bench-seeds must be >= 1, got {args.bench_seeds}")
     if args.bench:
@@ -196,7 +200,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 1 if summary["failed"] else 0
         run = train(args.algo or "", env_id, args.config, overrides, args.run_dir,
                     0 if args.seed is None else args.seed, args.tensorboard, not args.no_progress, args.resume,
-                    args.verbose, args.device, command=cmd)
+                    args.verbose, args.device, command=cmd, torch_threads=args.torch_threads)
     except ConfigError as exc:
         print(f"dp-gym train: {exc}", file=sys.stderr)
         return 2
