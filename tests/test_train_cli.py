@@ -65,6 +65,8 @@ BAD_PARAMS = (
     ("ppo", "gamma", "--params expects KEY=VALUE"),
     ("sac", "ent_coef=automatic", "ent_coef"),
     ("sac", "train_freq=[1, 'hour']", "train_freq"),
+    ("ppo", "bc_teacher=pid", "bc_teacher must be one of"),
+    ("ppo", "bc_steps=0", "bc_steps must be a positive integer"),
 )
 
 
@@ -77,6 +79,7 @@ def test_bad_values_named(tmp_path, capsys):
     _refused(capsys, ["--algo", "ppo", "--bench", "no_such_scenario", "--run-dir", str(out)],
              "--bench: unknown scenario(s) ['no_such_scenario']")
     _refused(capsys, ["--algo", "ppo", "--device", "toaster", "--run-dir", str(out)], "--device 'toaster'")
+    _refused(capsys, ["--algo", "ppo", "--torch-threads", "0", "--run-dir", str(out)], "--torch-threads must be >= 1")
     _refused(capsys, ["--algo", "ppo", "--config", str(tmp_path / "none.yml")], "no such file, nor a shipped recipe")
     _refused(capsys, ["--algo", "ppo", "--seed", "1", "--seeds", "0", "1"], "--seed and --seeds exclude each other")
     _refused(capsys, ["--algo", "ppo", "--seeds", "0", "0"], "--seeds must be distinct")
@@ -270,3 +273,4 @@ def test_every_recipe_says_what_rl_zoo3_drops():
         assert f"'{hp['observation']}' observation pipeline" in head, name
         assert ("domain randomisation" in head) == bool(hp["randomization"]), name
         assert ("residual on the reference policy" in head) == (hp["residual"] != "none"), name
+        assert ("cloned start" in head) == (hp["bc_teacher"] != "none"), name

@@ -85,14 +85,13 @@ def collect(venv: Any, hp: Mapping[str, Any], n_steps: int) -> dict[str, np.ndar
     zero = np.zeros((n, 3), dtype=np.float32)
     dones = np.ones(n, dtype=bool)
     t_state = None
-    out = {"features": None, "actions": np.empty((n_steps, n, 3), np.float32),
+    first = vn.get_original_obs() if vn is not None else obs
+    out = {"features": np.empty((n_steps, *first.shape), np.float32), "actions": np.empty((n_steps, n, 3), np.float32),
            "rewards": np.empty((n_steps, n)), "dones": np.empty((n_steps, n), bool)}
     for k in range(n_steps):
         _, t_state = teacher.observe(raw, t_state, dones)
         a = command(teacher, t_state, zero)
         feats = vn.get_original_obs() if vn is not None else obs
-        if out["features"] is None:
-            out["features"] = np.empty((n_steps, *feats.shape), np.float32)
         out["features"][k] = feats
         out["actions"][k] = a
         t_state = teacher.act(t_state, raw, zero)
