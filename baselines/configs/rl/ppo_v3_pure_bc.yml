@@ -6,8 +6,13 @@
 # extended policy (passive observer + backstepping with bias feedforward) for bc_steps steps per env (2000 x 512 =
 # 1.02 M env steps of demonstration), the actor's mean is fitted to its action and the critic to the demonstration's
 # discounted return (bc_epochs = 20 epochs, Adam bc_learning_rate). Then PPO as ppo_v3_pure.yml, with the residual
-# recipe's 128x128 network (the updates are 85 % of the 256x256 recipe's time) and a narrower exploration noise
-# (log_std -2: std 0.14 of full thrust) so the cloned start is not shaken off station at once.
+# recipe's 128x128 network (the updates are 85 % of the 256x256 recipe's time) and smooth exploration:
+# generalised state-dependent exploration (gSDE, Raffin et al. 2022, "Smooth exploration for robotic RL", SB3's
+# use_sde), the noise matrix drawn every sde_sample_freq = 64 steps (6.4 s), log_std -4.5 (about 0.1 of full thrust
+# on the cloned network's features). With i.i.d. Gaussian action noise (the first version of this recipe,
+# log_std -2) the noise's own thrust rate and sign reversals, which the reward charges as the benchmark does, were
+# 10-40x the policy's, and PPO moved the mean away from holding to dodge them: the in-training v2 score fell at
+# every evaluation (docs/rl.md).
 # Reward, evaluation and randomisation as ppo_v3_pure.yml: minus the per-step terms of the dp-bench-v2 cost, a loss
 # of position charged with lop_charge 'floor' (losing position never pays).
 # Budget: n_timesteps PPO env steps per seed (the demonstration steps are stated beside it, clone.json).
@@ -29,7 +34,9 @@ default:
   clip_range: 0.2
   ent_coef: 0.0
   max_grad_norm: 0.5
-  policy_kwargs: dict(net_arch=dict(pi=[128, 128], vf=[128, 128]), activation_fn=nn.Tanh, log_std_init=-2.0)
+  use_sde: true
+  sde_sample_freq: 64
+  policy_kwargs: dict(net_arch=dict(pi=[128, 128], vf=[128, 128]), activation_fn=nn.Tanh, log_std_init=-4.5)
 dp_gym:
   default:
     observation: extended
