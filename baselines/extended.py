@@ -26,7 +26,11 @@ Rows where ``episode_start`` is True (all rows when ``state`` is None) restart f
 ``nu_hat = b_hat = xi = 0``, the reference model at rest at ``y``. One call follows the reference policy's timing:
 the observer is propagated ``t_{k-1} -> t_k`` with ``tau_{k-1}`` and the midpoint measurement held, the reference is
 the reference policy's (the limited 3rd-order model on set-points, the observed trajectory otherwise), and
-``a = clip(tau / tau_max, -1, 1)`` (or ``"scale"``, from the reference config).
+``a = clip(tau / tau_max, -1, 1)`` (or ``"scale"``, from the reference config). In a DGPS outage (``-v1`` / ``-v2``
+observations: the fix flag; the last fix is held) the observer dead-reckons in position: no innovation from the
+held fix, the gyro still corrects the heading, as the paper policy's observer does (before this round's fix the
+compiled step fed the stale fix to the observer, which then held the vessel's *estimate* on station while it
+drifted).
 
 The whole step is one compiled loop over rows (:func:`extended_step_rows`: the compiled passive observer
 :func:`dp_gym.estimators.passive_rows.passive_step_row`, the reference policy's compiled reference, law and
@@ -59,7 +63,7 @@ from dp_gym.estimators.passive import (
 )
 from dp_gym.estimators.passive_rows import passive_constants, passive_step_row, passive_work
 from dp_gym.layout import Layout
-from dp_gym.policy import BatchedPolicy, PredictArgs, env_attr
+from dp_gym.policy import BatchedPolicy, PredictArgs, env_attr, fix_mask
 from dp_gym.vessel import Vessel
 
 #: the policy state (SI), one row per env
@@ -80,12 +84,13 @@ _X, _YP, _TP, _REF = (STATE.off(f) for f in ("x_hat", "y_prev", "tau_prev", "ref
 
 @numba.njit(cache=True, error_model="numpy")
 def extended_step_rows(y, eta_r, eta_r_dot, eta_r_ddot, state, start, PG, h, substeps, G, L, R, mode, tau_max, rule,
-                       bias_ff, out_state, out_action, out_tau_cmd):
+                       bias_ff, out_state, out_action, out_tau_cmd, fix):
     """One ``predict`` of :class:`ExtendedReferencePolicy` for every row (see module doc): the decoded observation
     (``y``, ``eta_r``, ``eta_r_dot``, ``eta_r_ddot``, (N, 3) each) and ``state`` (N, 30) are read; ``out_state``
     (N, 30), ``out_action`` (N, 3) float32 and ``out_tau_cmd`` (N, 3) [N, N, N m] are written. ``PG``:
     :func:`dp_gym.estimators.passive_rows.passive_constants`; ``G``, ``L``, ``R``, ``mode``, ``rule``: the paper
-    policy's observer, law and reference constants, reference mode and saturation rule."""
+    policy's observer, law and reference constants, reference mode and saturation rule. ``fix`` (N,) bool: rows
+    with a valid DGPS fix; in an outage the observer dead-reckons in position (no innovation from the held fix)."""
     Wp = passive_work()
     Wl = law_work()
     V = np.empty((3, 3))  # eta_d, eta_d_dot, eta_d_ddot
@@ -108,7 +113,7 @@ def extended_step_rows(y, eta_r, eta_r_dot, eta_r_ddot, state, start, PG, h, sub
         else:  # (FS-1)-(FS-5): t_{k-1} -> t_k with tau_{k-1} and the midpoint measurement held
             st = state[i]
             passive_step_row(st[_X : _X + 15], st[_YP : _YP + 3], y[i], st[_TP : _TP + 3], PG, h, substeps, Wp,
-                             o[_X : _X + 15], o[_YP : _YP + 3])
+                             o[_X : _X + 15], o[_YP : _YP + 3], fix[i])
             ref_state = st[_REF : _REF + 9]
         for j in range(3):
             x6[j] = o[_X + 6 + j]
@@ -214,7 +219,7 @@ class ExtendedReferencePolicy(BatchedPolicy):
         extended_step_rows(f.y, f.eta_r, f.eta_r_dot, f.eta_r_ddot, st, start, self._pg, self.observer.dt / g.substeps,
                            g.substeps, paper.observer.constants, paper.controller.constants, paper._ref_constants,
                            paper.reference_code, self.tau_max, paper.saturation_code, self.bias_feedforward, new_state,
-                           a, tau_cmd)
+                           a, tau_cmd, fix_mask(f))
         self.last_tau_command = tau_cmd
         return a, new_state
 

@@ -39,14 +39,16 @@ def test_passive_row_step_equals_the_matrix_form(vessel, w0):
     y[:5, 2] += 2 * math.pi  # a measurement on another branch
     tau = rng.normal(0, 1, (n, 3)) * est.vessel.tau_max
     g = est.gains
+    fix = rng.random(n) < 0.6  # the others in a DGPS outage: dead reckoning in position
     out = np.empty_like(st)
-    passive_step_rows(st, y, tau, passive_constants(g), 0.1 / g.substeps, g.substeps, out)
-    ref = est.step(st, y, tau)
+    passive_step_rows(st, y, tau, passive_constants(g), 0.1 / g.substeps, g.substeps, out, fix)
+    ref = est.step(st, y, tau, fix)
     _close(out, ref)
+    assert not np.allclose(ref[~fix], est.step(st, y, tau)[~fix])  # the outage rows differ from a valid fix's
     x = np.ascontiguousarray(st[:, :15])
     out15 = np.empty_like(x)
-    observer_step_rows(x, y, tau, passive_constants(g), 0.1 / g.substeps, g.substeps, out15)
-    ref15 = observer_step(x, y, tau, 0.1, g)
+    observer_step_rows(x, y, tau, passive_constants(g), 0.1 / g.substeps, g.substeps, out15, fix)
+    ref15 = observer_step(x, y, tau, 0.1, g, fix)
     _close(out15, ref15)
 
 
@@ -56,9 +58,10 @@ def test_compiled_extended_policy_equals_the_oracle_along_a_run(env_id):
     if env_id not in ENV_SPECS:
         pytest.skip(f"{env_id} not registered")
     n = 6
-    env = DPVectorEnv(n, max_episode_steps=70, with_info=False, **ENV_SPECS[env_id][1])
+    spec = dict(ENV_SPECS[env_id][1])
+    env = DPVectorEnv(n, max_episode_steps=70, with_info=False, **spec)
     p = ExtendedReferencePolicy.from_env(env)
-    obs, _ = env.reset(seed=3)
+    obs, _ = env.reset(seed=3, options={"outage": (1.0, 3.0)} if spec.get("observation") == "v1" else None)
     state, start = None, np.ones(n, dtype=bool)
     for _ in range(160):
         a_ref, s_ref, t_ref = oracle_predict(p, obs, state, start)

@@ -46,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.rl.randomization import context
+from baselines.rl.randomization import context, fix_valid
 from dp_gym.envs.observation import split
 from dp_gym.estimators import passive
 from dp_gym.estimators.passive_rows import passive_constants, passive_step_rows
@@ -203,8 +203,9 @@ class ExtendedPipeline:
         st[:, self.W0] = self._context_w0(obs)
         return st
 
-    def _advance(self, st: np.ndarray, y: np.ndarray, rows: np.ndarray) -> None:
-        """The observer of ``rows`` advanced ``t_{k-1} -> t_k`` in place (midpoint timing), per wave filter."""
+    def _advance(self, st: np.ndarray, y: np.ndarray, rows: np.ndarray, fix: np.ndarray) -> None:
+        """The observer of ``rows`` advanced ``t_{k-1} -> t_k`` in place (midpoint timing), per wave filter; ``fix``
+        (N,) bool: rows with a valid DGPS fix (the others dead-reckon in position)."""
         w0 = st[rows, self.W0]
         for w in np.unique(w0):
             sel = rows[w0 == w]
@@ -212,7 +213,7 @@ class ExtendedPipeline:
             out = np.empty((sel.size, self.EST.stop))
             passive_step_rows(np.ascontiguousarray(st[sel, self.EST]), np.ascontiguousarray(y[sel]),
                               np.ascontiguousarray(st[sel, self.TAU]), passive_constants(g), self.dt / g.substeps,
-                              g.substeps, out)
+                              g.substeps, out, np.ascontiguousarray(fix[sel]))
             st[sel, self.EST] = out
 
     def observe(self, obs: np.ndarray, state: np.ndarray | None,
@@ -220,7 +221,8 @@ class ExtendedPipeline:
         obs = np.atleast_2d(np.asarray(obs, dtype=np.float64))
         st, start = restart_rows(self, obs, state, episode_start)
         if self.timing == "midpoint" and state is not None and not start.all():  # starting rows: at y_k already
-            self._advance(st, np.ascontiguousarray(self.measurement(obs), dtype=np.float64), np.flatnonzero(~start))
+            self._advance(st, np.ascontiguousarray(self.measurement(obs), dtype=np.float64), np.flatnonzero(~start),
+                          fix_valid(obs))
         base = self.base.step_features(obs)  # stateless: no observer initialisation per step
         eta_hat, nu_hat, b_hat = passive.split_state(st[:, self.X])
         ph = eta_hat[:, 2]
@@ -245,7 +247,7 @@ class ExtendedPipeline:
         if self.timing != "midpoint":  # predictor_v0: over [t_k, t_{k+1}] with y_k held (midpoint of y_k, y_k)
             y = np.ascontiguousarray(self.measurement(obs), dtype=np.float64)
             st[:, self.X.stop : self.EST.stop] = y
-            self._advance(st, y, np.arange(st.shape[0]))
+            self._advance(st, y, np.arange(st.shape[0]), np.ones(st.shape[0], dtype=np.bool_))  # as trained (RL v1)
         return st
 
 

@@ -30,7 +30,7 @@ from gymnasium import spaces
 import dp_gym  # noqa: F401  (registers the ids gym.spec reads)
 from baselines.rl.reward import wrap_reward
 from dp_gym.envs.config import DPEnvConfig
-from dp_gym.envs.observation import VERSIONS, Field, ObsVersion
+from dp_gym.envs.observation import VERSIONS, Field, ObsVersion, split
 from dp_gym.envs.randomization import (
     EPISODE_SEED_LIMIT,
     REFERENCE_KINDS,
@@ -38,6 +38,7 @@ from dp_gym.envs.randomization import (
     RandomizationError,
     parse_randomization,
 )
+from dp_gym.policy import fix_mask
 
 TRAIN_SEED_LIMIT = EPISODE_SEED_LIMIT
 """Per-episode env seeds are drawn from ``[0, TRAIN_SEED_LIMIT)`` (disjoint from every evaluation seed)."""
@@ -72,6 +73,24 @@ def context(obs: np.ndarray, name: str) -> np.ndarray | None:
     if obs.shape[1] not in CONTEXT_WIDTHS:
         return None
     return obs[:, obs.shape[1] - CONTEXT_DIM + CONTEXT.index(name)]
+
+
+def observation_version_of(obs: np.ndarray) -> str:
+    """The observation version of ``obs`` (N, D): an evaluation env's (its width is a version's) or a randomised
+    training env's (a version's width plus the context columns). Refuses any other width by name."""
+    width = obs.shape[1] - (CONTEXT_DIM if obs.shape[1] in CONTEXT_WIDTHS else 0)
+    for name, v in VERSIONS.items():
+        if v.dim == width:
+            return name
+    raise ValueError(f"observation of width {obs.shape[1]} is no observation version's "
+                     f"({ {k: v.dim for k, v in VERSIONS.items()} }) nor one with the {CONTEXT_DIM} context columns")
+
+
+def fix_valid(obs: np.ndarray) -> np.ndarray:
+    """(N,) bool: rows of ``obs`` (an evaluation or a training layout) with a valid DGPS fix; all True for a
+    ``-v0`` observation, which has no flag (:func:`dp_gym.policy.fix_mask`)."""
+    version = observation_version_of(obs)
+    return fix_mask(split(obs[:, : VERSIONS[version].dim], version=version))
 
 
 def follows_trajectory(cfg: Any) -> bool:
@@ -205,7 +224,8 @@ def make_randomized_env(env_id: str, hp: Mapping[str, Any]) -> RandomizedVecEnv 
     return RandomizedVecEnv(int(hp["n_envs"]), base, rnd, int(steps), observation)
 
 
-__all__ = ["BASE_DIM", "CONTEXT", "CONTEXT_DIM", "CONTEXT_FIELDS", "CONTEXT_WIDTHS", "context", "follows_trajectory",
+__all__ = ["BASE_DIM", "CONTEXT", "CONTEXT_DIM", "CONTEXT_FIELDS", "CONTEXT_WIDTHS", "context", "fix_valid",
+           "follows_trajectory", "observation_version_of",
            "observation_layout", "OBSERVATION", "REFERENCE_KINDS", "TRAIN_SEED_LIMIT",
            "RandomizationError", "RandomizedVecEnv",
            "Randomization", "make_randomized_env", "parse_randomization", "wave_frequency"]

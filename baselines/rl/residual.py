@@ -35,8 +35,8 @@ from baselines.reference import ReferencePolicy
 from baselines.reference_loop import STATE_SIZE as BASE_STATE_SIZE
 from baselines.reference_loop import TAU_PREV
 from baselines.rl.features import restart_rows
-from baselines.rl.randomization import CONTEXT, context, follows_trajectory
-from dp_gym.envs.observation import OBS_DIM
+from baselines.rl.randomization import CONTEXT, context, follows_trajectory, observation_version_of
+from dp_gym.envs.observation import OBS_DIM, VERSIONS
 from dp_gym.estimators.passive import PassiveObserverConfig, wave_frequency_from_env
 
 RESIDUAL_BASES = ("none", "reference", "extended")
@@ -88,13 +88,18 @@ class ResidualPipeline:
         return np.full(obs.shape[0], self.default_trajectory)
 
     def _base(self, obs: np.ndarray, base_state: np.ndarray, start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The base policy's action and state on the observation's own version (a ``-v1`` / ``-v2`` observation
+        carries the DGPS fix flag: the base dead-reckons in an outage as the benchmark's policy does)."""
         n = obs.shape[0]
         a = np.empty((n, 3))
         st = np.empty((n, self.B.stop - self.B.start))
         traj = self._trajectory_rows(obs)
+        version = observation_version_of(obs)
+        width = VERSIONS[version].dim
         for mode, rows in (("setpoint", ~traj), ("trajectory", traj)):
             if rows.any():
-                a[rows], st[rows] = self.bases[mode].predict(obs[rows, :OBS_DIM], base_state[rows], start[rows])
+                self.bases[mode].observation_version = version
+                a[rows], st[rows] = self.bases[mode].predict(obs[rows, :width], base_state[rows], start[rows])
         return a, st
 
     def initial_state(self, obs: np.ndarray) -> np.ndarray:

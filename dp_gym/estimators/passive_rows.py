@@ -43,13 +43,17 @@ def passive_constants(gains: PassiveObserverGains) -> tuple[np.ndarray, ...]:
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def rhs_row(v, c, s, y0, y1, y2, t0, t1, t2, G, out):
+def rhs_row(v, c, s, y0, y1, y2, t0, t1, t2, G, out, fix=True):
     """``out = F(psi) v + g(y, tau)`` (15,) of (FS-1)-(FS-5) with ``c, s`` = cos, sin of the held measured heading;
-    ``y = 0, tau = 0`` gives ``F v``."""
+    ``y = 0, tau = 0`` gives ``F v``. ``fix`` False (no valid DGPS fix): no position innovation (``y_tilde``'s x, y
+    components are zero, in ``F`` and ``g``: dead reckoning in position, the gyro still corrects the heading)."""
     A_w, K1, K2, K3, K4, T_inv, M_inv, D, K = G
     yt0 = y0 - v[_ETA] - v[3]  # (FS-5) y_tilde = y - eta_hat - C_w xi
     yt1 = y1 - v[_ETA + 1] - v[4]
     yt2 = y2 - v[_ETA + 2] - v[5]
+    if not fix:
+        yt0 = 0.0
+        yt1 = 0.0
     for r in range(6):  # (FS-1)
         acc = K1[r, 0] * yt0 + K1[r, 1] * yt1 + K1[r, 2] * yt2
         for q in range(6):
@@ -82,11 +86,13 @@ def passive_work():
 
 
 @numba.njit(cache=True, error_model="numpy")
-def passive_step_row(x, y_prev, y, tau, G, h, substeps, W, out_x, out_y):
+def passive_step_row(x, y_prev, y, tau, G, h, substeps, W, out_x, out_y, fix=True):
     """One sample of the passive observer for one row: ``x`` (15,) and ``y_prev`` (3,) at ``t_{k-1}``, the new
     measurement ``y`` (3,) and the force ``tau`` (3,) applied over the sample -> ``out_x`` (15,) at ``t_k`` and
     ``out_y`` (3,) (``y`` with its heading unwrapped against ``psi_hat``). ``h = dt / substeps`` [s]; ``W``:
-    :func:`passive_work`."""
+    :func:`passive_work`. ``fix`` False (a DGPS outage: the held fix is stale): no position innovation
+    (:func:`rhs_row`) and the predicted position is stored as ``out_y``'s x, y, as
+    :meth:`dp_gym.estimators.passive.PassiveObserver.step` does with ``fix_valid``."""
     ym0 = 0.5 * (y_prev[0] + y[0])  # the midpoint measurement (heading on the short arc)
     ym1 = 0.5 * (y_prev[1] + y[1])
     ym2 = y_prev[2] + 0.5 * wrap_scalar(y[2] - y_prev[2])
@@ -98,42 +104,44 @@ def passive_step_row(x, y_prev, y, tau, G, h, substeps, W, out_x, out_y):
     for j in range(STATE_DIM):
         xx[j] = x[j]
     for _ in range(substeps):  # the 4th-order Taylor step of the LTI system
-        rhs_row(xx, c, s, ym0, ym1, ym2, tau[0], tau[1], tau[2], G, w)
-        rhs_row(w, c, s, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, G, t)
+        rhs_row(xx, c, s, ym0, ym1, ym2, tau[0], tau[1], tau[2], G, w, fix)
+        rhs_row(w, c, s, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, G, t, fix)
         for j in range(STATE_DIM):
             p[j] = w[j] + (0.25 * h) * t[j]
-        rhs_row(p, c, s, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, G, t)
+        rhs_row(p, c, s, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, G, t, fix)
         for j in range(STATE_DIM):
             p[j] = w[j] + (h / 3.0) * t[j]
-        rhs_row(p, c, s, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, G, t)
+        rhs_row(p, c, s, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, G, t, fix)
         for j in range(STATE_DIM):
             p[j] = w[j] + (0.5 * h) * t[j]
         for j in range(STATE_DIM):
             xx[j] = xx[j] + h * p[j]
     for j in range(STATE_DIM):
         out_x[j] = xx[j]
-    out_y[0] = y[0]
-    out_y[1] = y[1]
+    out_y[0] = y[0] if fix else xx[_ETA]
+    out_y[1] = y[1] if fix else xx[_ETA + 1]
     out_y[2] = xx[_ETA + 2] + wrap_scalar(y[2] - xx[_ETA + 2])
 
 
 @numba.njit(cache=True, error_model="numpy")
-def passive_step_rows(state, y, tau, G, h, substeps, out):
-    """:func:`passive_step_row` for every row of ``state`` (N, 18) (the estimator's state) -> ``out`` (N, 18)."""
+def passive_step_rows(state, y, tau, G, h, substeps, out, fix):
+    """:func:`passive_step_row` for every row of ``state`` (N, 18) (the estimator's state) -> ``out`` (N, 18);
+    ``fix`` (N,) bool: rows with a valid DGPS fix (:func:`dp_gym.policy.fix_mask`)."""
     W = passive_work()
     for i in range(state.shape[0]):
         passive_step_row(state[i, :STATE_DIM], state[i, STATE_DIM:], y[i], tau[i], G, h, substeps, W,
-                         out[i, :STATE_DIM], out[i, STATE_DIM:])
+                         out[i, :STATE_DIM], out[i, STATE_DIM:], fix[i])
 
 
 @numba.njit(cache=True, error_model="numpy")
-def observer_step_rows(x, y, tau, G, h, substeps, out):
+def observer_step_rows(x, y, tau, G, h, substeps, out, fix):
     """:func:`dp_gym.estimators.passive.observer_step` compiled: ``x`` (N, 15) advanced over one sample with
-    ``y`` and ``tau`` (N, 3) held -> ``out`` (N, 15) (the row step with ``y_prev = y``: the midpoint is ``y``)."""
+    ``y`` and ``tau`` (N, 3) held -> ``out`` (N, 15) (the row step with ``y_prev = y``: the midpoint is ``y``);
+    ``fix`` (N,) bool as its ``fix_valid``."""
     W = passive_work()
     y_out = np.empty(3)
     for i in range(x.shape[0]):
-        passive_step_row(x[i], y[i], y[i], tau[i], G, h, substeps, W, out[i], y_out)
+        passive_step_row(x[i], y[i], y[i], tau[i], G, h, substeps, W, out[i], y_out, fix[i])
 
 
 __all__ = ["STATE", "observer_step_rows", "passive_constants", "passive_step_row", "passive_step_rows",

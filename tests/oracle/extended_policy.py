@@ -8,18 +8,19 @@ import numpy as np
 
 from baselines.extended import EST, REF, TAU_PREV, Y_PREV, ExtendedReferencePolicy
 from dp_gym.envs.observation import split
-from dp_gym.policy import rotate_T
+from dp_gym.policy import fix_mask, rotate_T
 
 
 def oracle_predict(p: ExtendedReferencePolicy, obs: np.ndarray, state: np.ndarray | None,
                    start: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(actions, next state, unsaturated tau)`` of one call, as the numpy policy computed them."""
-    y = split(obs, extra=True).y
+    f = split(obs, extra=True, version=p.observation_version)
+    y = f.y
     if state is None:
         st = p.initial_state(obs)
     else:
         st = np.array(state)
-        st[:, EST] = p.observer.step(st[:, EST], y, st[:, TAU_PREV])
+        st[:, EST] = p.observer.step(st[:, EST], y, st[:, TAU_PREV], fix_mask(f))  # an outage: dead reckoning
         if start.any():
             st[start] = p.initial_state(obs[start])
     eta_hat, nu_hat = p.observer.estimate(st[:, EST])
