@@ -3,7 +3,8 @@
     PYTHONPATH=$PWD python scripts/rl_ship_model.py runs/rl16/ppo_dr_residual/seed_0 ppo_dr_residual_s0
 
 Kept: ``model.zip`` (final model), ``vecnormalize.pkl``, ``config.json`` (resolved recipe, seeds, env config),
-``command.txt``, ``timing.json``, ``evaluations.csv``; nothing else (no checkpoints, no tensorboard). ``--slim``
+``command.txt``, ``timing.json``, ``evaluations.csv``, ``evaluations_v2.csv`` and a cloned start's ``clone.json``
+(when the run has them); nothing else (no checkpoints, no tensorboard). ``--slim``
 saves the model without its optimiser moments (Adam state: half of an SAC / TD3 file; inference does not use
 them and SB3 loads the file unchanged, with fresh optimiser state should training be resumed from it).
 """
@@ -15,7 +16,8 @@ import shutil
 from collections import defaultdict
 from pathlib import Path
 
-KEEP = ("model.zip", "vecnormalize.pkl", "config.json", "command.txt", "timing.json", "evaluations.csv")
+KEEP = ("model.zip", "vecnormalize.pkl", "config.json", "command.txt", "timing.json", "evaluations.csv",
+        "evaluations_v2.csv", "clone.json")
 MODELS = Path(__file__).resolve().parents[1] / "baselines" / "rl" / "models"
 
 

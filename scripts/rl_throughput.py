@@ -36,9 +36,13 @@ def main(argv: list[str] | None = None) -> int:
                    help="measure these PPO recipes as dp-gym train builds them, and plain SB3 PPO on the plain env "
                         "with the same --n-envs / --n-steps (instead of the --rewards sweep)")
     p.add_argument("--n-steps", type=int, default=128, help="with --recipes: rollout steps per env (default 128)")
+    p.add_argument("--batch-size", type=int, help="with --recipes: minibatch (default min(8192, rollout))")
+    p.add_argument("--torch-threads", type=int, default=1, help="torch intra-op threads (default 1)")
     args = p.parse_args(argv)
-    if any(n < 1 for n in args.n_envs) or args.rollouts < 1:
-        p.error("--n-envs and --rollouts must be >= 1")
+    if any(n < 1 for n in args.n_envs) or args.rollouts < 1 or args.torch_threads < 1:
+        p.error("--n-envs, --rollouts and --torch-threads must be >= 1")
+    if args.batch_size is not None and args.batch_size < 1:
+        p.error("--batch-size must be >= 1")
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "command.txt").write_text(shlex.join([sys.executable, *sys.argv]) + "\n")
@@ -51,9 +55,11 @@ def main(argv: list[str] | None = None) -> int:
         results = []
         for n in args.n_envs:
             for rec in args.recipes:
-                results.append(measure_recipe(rec, n, args.rollouts, args.n_steps, args.env))
+                results.append(measure_recipe(rec, n, args.rollouts, args.n_steps, args.env,
+                                              torch_threads=args.torch_threads, batch_size=args.batch_size))
                 progress({**results[-1], "reward": rec})
-            results.append(measure(n, "env", args.rollouts, args.n_steps, args.env))
+            results.append(measure(n, "env", args.rollouts, args.n_steps, args.env, batch_size=args.batch_size,
+                                   torch_threads=args.torch_threads))
             progress(results[-1])
         md = markdown_recipes(results)
     else:

@@ -64,8 +64,8 @@ def _timed_learn(model: Any, env: Any, timer: Any, n_envs: int, total: int) -> t
     return time.perf_counter() - t0, time.process_time() - c0, int(model.num_timesteps)
 
 def measure(n_envs: int, reward: str = "env", rollouts: int = 2, n_steps: int | None = None,
-            env_id: str = DEFAULT_ENV, n_epochs: int = 5, batch_size: int | None = None, seed: int = 0
-            ) -> dict[str, Any]:
+            env_id: str = DEFAULT_ENV, n_epochs: int = 5, batch_size: int | None = None, seed: int = 0,
+            torch_threads: int = 1) -> dict[str, Any]:
     """One throughput measurement (module doc). ``n_steps`` defaults to ``max(32, min(256, 131072 // n_envs))``
     (rollouts of 4 k steps at 16 envs, 65-131 k at 256-1024), ``batch_size`` to ``min(8192, rollout)``."""
     import torch
@@ -73,9 +73,9 @@ def measure(n_envs: int, reward: str = "env", rollouts: int = 2, n_steps: int | 
 
     from dp_gym.sb3 import DPSB3VecEnv  # optional: SB3
 
-    if n_envs < 1 or rollouts < 1:
-        raise ValueError(f"n_envs and rollouts must be >= 1, got {n_envs}, {rollouts}")
-    torch.set_num_threads(1)
+    if n_envs < 1 or rollouts < 1 or torch_threads < 1:
+        raise ValueError(f"n_envs, rollouts and torch_threads must be >= 1, got {n_envs}, {rollouts}, {torch_threads}")
+    torch.set_num_threads(torch_threads)
     n_steps = int(n_steps or max(32, min(256, 131072 // n_envs)))
     rollout = n_envs * n_steps
     batch_size = int(batch_size or min(8192, rollout))
@@ -127,18 +127,22 @@ def _layers(env: Any) -> list[tuple[str, Any]]:
 
 
 def measure_recipe(recipe: str, n_envs: int = 256, rollouts: int = 2, n_steps: int = 128,
-                   env_id: str = "dp_gym/SupplyStationKeeping-v2", algo: str = "ppo", seed: int = 0
-                   ) -> dict[str, Any]:
+                   env_id: str = "dp_gym/SupplyStationKeeping-v2", algo: str = "ppo", seed: int = 0,
+                   torch_threads: int = 1, batch_size: int | None = None) -> dict[str, Any]:
     """The training throughput of a recipe as ``dp-gym train`` builds it (its env: randomised native env, reward,
     feature pipeline, normalisation; its algorithm and network) at ``n_envs`` x ``n_steps`` per rollout, with the
-    exclusive time of each env layer (:data:`_LAYERS`) beside the policy forward pass, buffer and updates."""
+    exclusive time of each env layer (:data:`_LAYERS`) beside the policy forward pass, buffer and updates.
+    ``batch_size``: the minibatch (default ``min(8192, rollout)``); ``torch_threads``: torch's intra-op threads.
+    A recipe's behaviour-cloned start is not run (it is timed in the run's ``clone.json``)."""
     import torch
 
-
-    torch.set_num_threads(1)
+    if torch_threads < 1:
+        raise ValueError(f"torch_threads must be >= 1, got {torch_threads}")
+    torch.set_num_threads(torch_threads)
     rollout = n_envs * n_steps
     hp = load_hyperparams(algo, env_id, recipe, {"n_envs": n_envs, "n_steps": n_steps, "eval_freq": 0,
-                                                 "batch_size": min(8192, rollout), "checkpoint_freq": 0})
+                                                 "batch_size": int(batch_size or min(8192, rollout)),
+                                                 "checkpoint_freq": 0})
     env = make_train_env(env_id, hp, seed)
     timer = _Timer()
     layers = _layers(env)
@@ -157,6 +161,7 @@ def measure_recipe(recipe: str, n_envs: int = 256, rollouts: int = 2, n_steps: i
         parts[k] = t.get(k, 0.0)
     parts["other"] = max(0.0, wall - t.get(keys[0], 0.0) - parts["policy"] - parts["buffer"] - parts["train"])
     return {"recipe": recipe, "reward": hp.get("reward", "env"), "n_envs": n_envs, "n_steps": n_steps,
+            "torch_threads": torch_threads, "batch_size": hp["batch_size"],
             "rollouts": rollouts, "env_id": env_id, "env_steps": steps, "wall_s": wall, "steps_per_s": steps / wall,
             "cpu_s": cpu, "steps_per_cpu_s": steps / max(cpu, 1e-12),
             "collect_steps_per_s": steps / max(wall - parts["train"], 1e-12),
