@@ -169,3 +169,38 @@ def test_max_wall_time_stops_and_finalises(tmp_path):
     train("ppo", resume=run, overrides={"n_timesteps": timing["num_timesteps"]}, progress_bar=False)
     sessions = json.loads((run / "timing.json").read_text())["sessions"]
     assert len(sessions) == 2 and sessions[1]["num_timesteps"] == timing["num_timesteps"]
+
+
+def test_zero_residual_over_extended_dead_reckons_in_an_outage_as_the_benchmark_policy() -> None:
+    """On a -v2 id (the fix flag in the observation) through a DGPS outage: the residual's extended base, with a
+    network that outputs zero, acts as the benchmark's ``extended`` policy bit for bit (both dead-reckon in
+    position while the fix is held) and carries the same estimate."""
+    from dp_gym.envs.observation import split
+    from dp_gym.envs.registration import ENV_SPECS
+
+    kwargs = dict(ENV_SPECS["dp_gym/SupplyStationKeeping-v2"][1])
+    n, seeds, opts = 3, [5, 6, 7], {"outage": (3.0, 12.0)}
+    env_a = DPVectorEnv(n, with_info=False, max_episode_steps=400, **kwargs)
+    env_b = DPVectorEnv(n, with_info=False, max_episode_steps=400, **kwargs)
+    cfg = env_a.config
+    pipe = make_pipeline(ObsSpec("extended", "reference", residual="extended", residual_scale=0.3), cfg.vessel,
+                         cfg.dt, cfg)
+    base = ExtendedReferencePolicy.from_env(env_b)
+    obs_a, _ = env_a.reset(seed=seeds, options=opts)
+    obs_b, _ = env_b.reset(seed=seeds, options=opts)
+    st, bst, start = None, None, np.ones(n, bool)
+    zero = np.zeros((n, 3), np.float32)
+    outage_steps = 0
+    for k in range(200):
+        _, st = pipe.observe(obs_a, st, start)
+        applied = command(pipe, st, zero)
+        st = pipe.act(st, obs_a, zero)
+        a_base, bst = base.predict(obs_b, bst, start)
+        np.testing.assert_array_equal(applied, a_base, err_msg=f"step {k}")
+        eta_hat_feat = st[:, pipe.B][:, :15][:, 6:9]  # the base's passive-observer eta_hat
+        np.testing.assert_array_equal(eta_hat_feat, ExtendedReferencePolicy.estimate(bst)[0])
+        outage_steps += int((~split(obs_b, version="v1").fix_valid).all())
+        start = np.zeros(n, bool)
+        obs_a = env_a.step(applied)[0]
+        obs_b = env_b.step(a_base)[0]
+    assert outage_steps > 50  # the outage was in the episode (the fix flag column was False)
