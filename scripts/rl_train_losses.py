@@ -17,8 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from baselines.rl.envs import make_train_env
+from baselines.rl.envs import find_layer, make_train_env
 from baselines.rl.policy import PipelineVecEnv, command, make_pipeline, spec_from_hyperparams
+from baselines.rl.randomization import RandomizedVecEnv
 from baselines.rl.recipe import load_hyperparams
 
 
@@ -45,16 +46,11 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     hp = load_hyperparams("ppo", args.env, args.recipe, {"n_envs": args.n_envs, "eval_freq": 0})
     venv = make_train_env(args.env, hp, args.seed)
-    pv = venv
-    while not isinstance(pv, PipelineVecEnv):
-        pv = pv.venv
+    pv = find_layer(venv, PipelineVecEnv)
     base = pv.venv
     spec = dataclasses.replace(spec_from_hyperparams(hp), residual=args.base)
     teacher = make_pipeline(spec, base.vessel, float(base.dt), base.config)
-    rand = base
-    while not hasattr(rand, "adapter"):
-        rand = rand.venv
-    native = rand.adapter.venv
+    native = find_layer(venv, RandomizedVecEnv).adapter.venv
     venv.reset()
     n = venv.num_envs
     zero = np.zeros((n, 3), np.float32)

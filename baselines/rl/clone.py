@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.rl.envs import find_vecnormalize
+from baselines.rl.envs import find_layer, find_vecnormalize
 from baselines.rl.policy import PipelineVecEnv, command, make_pipeline, spec_from_hyperparams
 from baselines.rl.residual import RESIDUAL_BASES
 
@@ -61,12 +61,10 @@ def check_clone(hp: Mapping[str, Any]) -> None:
 
 
 def _pipeline_layer(venv: Any) -> PipelineVecEnv:
-    v = venv
-    while v is not None:
-        if isinstance(v, PipelineVecEnv):
-            return v
-        v = getattr(v, "venv", None)
-    raise TypeError("the training env has no PipelineVecEnv layer")
+    pv = find_layer(venv, PipelineVecEnv)
+    if pv is None:
+        raise TypeError("the training env has no PipelineVecEnv layer")
+    return pv
 
 
 def collect(venv: Any, hp: Mapping[str, Any], n_steps: int) -> dict[str, np.ndarray]:

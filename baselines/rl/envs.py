@@ -83,16 +83,21 @@ def make_train_env(env_id: str, hp: Mapping[str, Any], seed: int, norm_path: Pat
     return venv
 
 
+def find_layer(venv: Any, cls: type) -> Any:
+    """The outermost layer of type ``cls`` of a wrapped vec env (walking ``.venv``), or None."""
+    v = venv
+    while v is not None:
+        if isinstance(v, cls):
+            return v
+        v = getattr(v, "venv", None)
+    return None
+
+
 def find_vecnormalize(venv: Any) -> Any:
     """The ``VecNormalize`` layer of a wrapped vec env, or None."""
     from stable_baselines3.common.vec_env import VecNormalize
 
-    v = venv
-    while v is not None:
-        if isinstance(v, VecNormalize):
-            return v
-        v = getattr(v, "venv", None)
-    return None
+    return find_layer(venv, VecNormalize)
 
 
 def evaluate(predictor: Any, env_id: str, hp: Mapping[str, Any], seeds: Sequence[int],
@@ -213,5 +218,5 @@ def score_v2(factory: Any, scenarios: Sequence[Any], seeds: Sequence[int],
 
 
 __all__ = ["EVAL_SEED_BASE", "LIVE_PREFIX", "check_eval_scenarios", "env_config", "episode_steps", "eval_anchors",
-           "eval_seeds", "evaluate", "find_vecnormalize", "make_train_env", "REFERENCE_ROW_KEYS", "reference_rows",
-           "score_v2", "v2_eval_seeds"]
+           "eval_seeds", "evaluate", "find_layer", "find_vecnormalize", "make_train_env", "REFERENCE_ROW_KEYS",
+           "reference_rows", "score_v2", "v2_eval_seeds"]
