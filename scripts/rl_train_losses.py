@@ -10,15 +10,15 @@ A diagnostic of the training distribution, not a test: a loss the base cannot av
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import itertools
 import math
 from typing import Any
 
 import numpy as np
 
+from baselines.rl.clone import teacher_pipeline
 from baselines.rl.envs import find_layer, make_train_env
-from baselines.rl.policy import PipelineVecEnv, command, make_pipeline, spec_from_hyperparams
+from baselines.rl.policy import PipelineVecEnv, command
 from baselines.rl.randomization import RandomizedVecEnv
 from baselines.rl.recipe import load_hyperparams
 
@@ -47,9 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     hp = load_hyperparams("ppo", args.env, args.recipe, {"n_envs": args.n_envs, "eval_freq": 0})
     venv = make_train_env(args.env, hp, args.seed)
     pv = find_layer(venv, PipelineVecEnv)
-    base = pv.venv
-    spec = dataclasses.replace(spec_from_hyperparams(hp), residual=args.base)
-    teacher = make_pipeline(spec, base.vessel, float(base.dt), base.config)
+    teacher = teacher_pipeline(venv, hp, args.base)
     native = find_layer(venv, RandomizedVecEnv).adapter.venv
     venv.reset()
     n = venv.num_envs

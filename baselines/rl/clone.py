@@ -67,15 +67,22 @@ def _pipeline_layer(venv: Any) -> PipelineVecEnv:
     return pv
 
 
+def teacher_pipeline(venv: Any, hp: Mapping[str, Any], base: str) -> Any:
+    """The residual pipeline of the recipe's features over ``base`` (``extended`` or ``reference``) for the training
+    env ``venv``, built as :func:`baselines.rl.envs.make_train_env` builds the learner's; with a zero network
+    output its applied action is the base controller's."""
+    inner = _pipeline_layer(venv).venv
+    spec = dataclasses.replace(spec_from_hyperparams(hp), residual=base)
+    return make_pipeline(spec, inner.vessel, float(inner.dt), inner.config)
+
+
 def collect(venv: Any, hp: Mapping[str, Any], n_steps: int) -> dict[str, np.ndarray]:
     """Drive the training env ``venv`` (``VecNormalize(PipelineVecEnv(...))`` of :func:`baselines.rl.envs.
     make_train_env`) for ``n_steps`` steps per env with the teacher ``hp['bc_teacher']``; returns arrays of shape
     (n_steps, n_envs, ...): ``features`` (unnormalised, float32), ``actions`` (the teacher's applied action, float32),
     ``rewards`` (the training reward before normalisation) and ``dones``."""
     pv = _pipeline_layer(venv)
-    base = pv.venv
-    spec = dataclasses.replace(spec_from_hyperparams(hp), residual=str(hp["bc_teacher"]))
-    teacher = make_pipeline(spec, base.vessel, float(base.dt), base.config)  # as make_train_env builds the learner's
+    teacher = teacher_pipeline(venv, hp, str(hp["bc_teacher"]))
     vn = find_vecnormalize(venv)
     n = venv.num_envs
     obs = venv.reset()
@@ -179,4 +186,4 @@ def clone_start(model: Any, venv: Any, hp: Mapping[str, Any], run_dir: Path, pro
     return info
 
 
-__all__ = ["BC_TEACHERS", "check_clone", "clone_start", "collect", "discounted_returns", "fit"]
+__all__ = ["BC_TEACHERS", "check_clone", "clone_start", "collect", "discounted_returns", "fit", "teacher_pipeline"]
