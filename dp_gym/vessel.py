@@ -203,6 +203,7 @@ class Vessel:
     A1_bis: np.ndarray = field(init=False, repr=False)
     A2_bis: np.ndarray = field(init=False, repr=False)
     B_bis: np.ndarray = field(init=False, repr=False)
+    fastest_mode: float = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         s = object.__setattr__
@@ -274,6 +275,9 @@ class Vessel:
         s(self, "A1_bis", ro(-M_bis_inv @ K))
         s(self, "A2_bis", ro(-M_bis_inv @ D))
         s(self, "B_bis", ro(M_bis_inv))
+        # the fastest mode of the unforced linear model (8), x' = [[0, I], [A1, A2]] x [rad/s]: bounds the RK4 step
+        s(self, "fastest_mode", float(np.abs(np.linalg.eigvals(np.block([[np.zeros((3, 3)), np.eye(3)],
+                                                                         [self.A1, self.A2]]))).max()))
 
     # ---------------------------------------------------------------------------------------
     @classmethod

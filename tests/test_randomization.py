@@ -123,3 +123,41 @@ def test_sb3_adapter_takes_the_spec():
         env.step_async(np.zeros((4, 3), np.float32))
         env.step_wait()
     assert all(a is not b for a, b in zip(cfgs, env.get_attr("row_configs")[0], strict=True))
+
+
+def _same_config(a, b) -> bool:
+    import dataclasses
+
+    return all((getattr(a, f.name) is getattr(b, f.name)) if f.name == "vessel" else
+               (getattr(a, f.name) == getattr(b, f.name) and type(getattr(a, f.name)) is type(getattr(b, f.name)))
+               for f in dataclasses.fields(a))
+
+
+def test_replace_equals_building_the_config_anew():
+    """``DPEnvConfig.replace`` runs only the overridden fields' rules (and the checks across fields): it gives the
+    config that building it anew from all its fields gives (the oracle), for every id's config, for drawn rows and
+    for overrides in a non-canonical form; a bad or unknown override is still refused by name."""
+    from dp_gym.envs.config import DPEnvConfig
+    from dp_gym.envs.validation import InvalidInputError, UnknownKeyError
+
+    def anew(c, **over):
+        return DPEnvConfig.from_dict(c.to_dict(keep_vessel=True), **over)
+
+    ids = sorted(i for i in gym.registry if i.startswith("dp_gym/"))
+    assert len(ids) >= 20
+    for env_id in ids:
+        cfg = gym.make(env_id).unwrapped.config
+        assert _same_config(cfg.replace(), anew(cfg)), env_id
+        over = {"wave_height": 2, "failure_time": np.float64(3.0), "position_std": np.float32(1.5),
+                "bias_mean": [0.01, -0.02, 0.0]}
+        assert _same_config(cfg.replace(**over), anew(cfg, **over)), env_id
+        with pytest.raises(InvalidInputError, match="wave_height"):
+            cfg.replace(wave_height=-1.0)
+        with pytest.raises(UnknownKeyError, match="wave_hieght"):
+            cfg.replace(wave_hieght=1.0)
+    spec = parse_randomization(WIDE)
+    base = gym.make(ENV_ID).unwrapped.config
+    rng = np.random.default_rng(3)
+    for _ in range(60):
+        drawn, _ = spec.sample(rng, base, 300.0)
+        assert _same_config(drawn, anew(drawn))

@@ -228,8 +228,23 @@ class DPEnvConfig:
         return cls(**merged)
 
     def replace(self, **overrides: Any) -> DPEnvConfig:
-        """A copy with some fields changed (unknown names refused)."""
-        return DPEnvConfig.from_dict(self.to_dict(keep_vessel=True), **overrides)
+        """A copy with some fields changed (unknown names refused).
+
+        The same checks as building the config anew (``from_dict(self.to_dict(keep_vessel=True), **overrides)``,
+        the test oracle): the overridden fields through their rules, ``failed_group`` re-resolved, the checks across
+        fields; the other fields are already canonical (every rule returns a canonical value unchanged), so they are
+        not run through their rules again (a randomised env's row builds one config per reset)."""
+        unknown = sorted(set(overrides) - _FIELD_NAMES)
+        if unknown:
+            raise UnknownKeyError.of("DPEnvConfig", unknown, sorted(_FIELD_NAMES))
+        new = object.__new__(DPEnvConfig)
+        new.__dict__.update(self.__dict__)
+        for name, v in overrides.items():
+            object.__setattr__(new, name, CONFIG_RULES[name](name, v))
+        if new.failed_group:
+            object.__setattr__(new, "failed_thrusters", resolve_failed_group(new))
+        check_config_consistency(new)
+        return new
 
     def to_dict(self, keep_vessel: bool = False) -> dict[str, Any]:
         """Plain dict (the vessel as its name, or as its data if it is not a built-in one)."""
@@ -239,6 +254,9 @@ class DPEnvConfig:
             d["vessel"] = v.name if get_vessel_or_none(v.name) is v else v.to_dict()
             d = {k: list(val) if isinstance(val, tuple) else val for k, val in d.items()}
         return d
+
+
+_FIELD_NAMES = frozenset(f.name for f in dataclasses.fields(DPEnvConfig))
 
 
 def get_vessel_or_none(name: str) -> Vessel | None:

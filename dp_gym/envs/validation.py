@@ -323,7 +323,7 @@ def check_config_consistency(cfg: Any) -> None:
         cfg.measurement_period(name)  # names the field and the allowed rates
     v: Vessel = cfg.vessel
     h = cfg.dt / cfg.substeps
-    lam = float(np.abs(np.linalg.eigvals(np.block([[np.zeros((3, 3)), np.eye(3)], [v.A1, v.A2]]))).max())
+    lam = v.fastest_mode
     h_max = MAX_RK4_STEP if lam == 0.0 else min(MAX_RK4_STEP, RK4_STABILITY / lam)  # lam = 0: D = K = 0
     if h > h_max:
         raise InvalidInputError(
