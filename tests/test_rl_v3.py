@@ -411,3 +411,25 @@ def test_losing_position_never_pays() -> None:
     assert off > late > later  # and holding longer is never penalised
     assert min(off, late, later) >= spec.lop_cost + hold_cost_bound(spec, dt)
     assert kept == pytest.approx(late, rel=1e-12)  # nothing is charged after the loss
+
+
+def test_cost_terms_table_means_the_held_episodes():
+    """``scripts/rl_cost_terms.py``: the mean cost terms per (scenario, policy) over the held episodes only."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "rl_cost_terms.py"
+    spec = importlib.util.spec_from_file_location("rl_cost_terms", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+
+    def row(policy, pos, lop=0.0):
+        return {"scenario": "calm", "policy": policy, "status": "ok", "lop": str(lop), "cost_position": str(pos),
+                "cost_heading": "0.1", "cost_fuel": "0.0", "cost_rate": "0.05", "cost_reversals": "0.05",
+                "cost": str(pos + 0.2)}
+
+    rows = [row("a", 1.0), row("a", 2.0), row("a", 50.0, lop=1.0), row("b", 1.8)]
+    lines = mod.table(rows, None, None).splitlines()
+    assert lines[2].startswith("| calm | a | 2 | 1.5000 | 0.1000 |") and lines[2].endswith("| 1.7000 | 88 % |")
+    assert lines[3].startswith("| calm | b | 1 | 1.8000 |")
+    assert len(lines) == 4
