@@ -76,12 +76,14 @@ def main() -> None:
             Y = np.stack([y[:n] for _, y in curves])
             ax_e.plot(t, Y.mean(0), "o-", color=c, label=f"{label} (n={len(runs)} seeds)")
             ax_e.fill_between(t, Y.min(0), Y.max(0), color=c, alpha=0.2)
-        tmax = max(float(_read(r / "train_episodes.csv")[-1]["timesteps"]) for r in runs
-                   if _read(r / "train_episodes.csv"))
+        logged = [r for r in runs if _read(r / "train_episodes.csv")]  # a shipped (slim) copy has none
+        if not logged:
+            continue
+        tmax = max(float(_read(r / "train_episodes.csv")[-1]["timesteps"]) for r in logged)
         bins = np.linspace(0, tmax, args.bins + 1)
-        Y = np.stack([_train_curve(r, bins) for r in runs])
+        Y = np.stack([_train_curve(r, bins) for r in logged])
         mid = 0.5 * (bins[1:] + bins[:-1])
-        ax_t.plot(mid, np.nanmean(Y, 0), color=c, label=f"{label} (n={len(runs)})")
+        ax_t.plot(mid, np.nanmean(Y, 0), color=c, label=f"{label} (n={len(logged)})")
         ax_t.fill_between(mid, np.nanmin(Y, 0), np.nanmax(Y, 0), color=c, alpha=0.2)
     anchors_drawn = False
     for g in args.groups:
@@ -101,9 +103,13 @@ def main() -> None:
                  title="deterministic evaluation (mean over seeds, band min-max)")
     ax_t.set(xlabel="environment steps", ylabel="training return per step",
              title="training episodes (binned; mean over seeds, band min-max)")
+    if not ax_t.lines:
+        ax_t.text(0.5, 0.5, "no train_episodes.csv in these runs\n(shipped slim copies keep the evaluations only)",
+                  ha="center", va="center", transform=ax_t.transAxes)
     for ax in (ax_e, ax_t):
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        if ax.lines:
+            ax.legend(fontsize=8)
     fig.tight_layout()
     args.out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out, dpi=100)

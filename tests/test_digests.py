@@ -90,6 +90,34 @@ def test_trajectory_digest_unchanged(env_id):
         f"{env_id}: the seed-0 trajectory changed; an existing id must stay bit-identical (bump -vN instead)")
 
 
+def test_npd_fits_of_the_ids_and_the_v2_suite_are_frozen(monkeypatch):
+    """The -v2 gust filter's least-squares fit moves in its last digits with numpy's SIMD dispatch (AVX-512 vs
+    X86-64-v3): every wind speed an id or a dp-bench-v2 scenario uses reads the frozen fit (so their trajectories are
+    the same on every CPU), and each frozen entry is the live fit to 1e-6."""
+    import warnings
+
+    from dp_gym.benchmark.scenarios import SUITES
+    from dp_gym.disturbances import wind_v2
+
+    for u, v in wind_v2.NPD_FROZEN.items():
+        np.testing.assert_allclose(wind_v2.fit_npd_filter(u), v, rtol=1e-6, atol=0)
+        assert wind_v2.npd_filter(u) == v
+    live: list[float] = []
+    fit = wind_v2.fit_npd_filter
+    monkeypatch.setattr(wind_v2, "fit_npd_filter", lambda u0: (live.append(u0), fit(u0))[1])
+    wind_v2.npd_filter.cache_clear()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            for env_id in sorted(ENV_SPECS):
+                gym.make(env_id).reset(seed=0)
+            for s in SUITES["dp-bench-v2"].values():
+                gym.make(s.env_id, **dict(s.env_kwargs or {})).reset(seed=0)
+    finally:
+        wind_v2.npd_filter.cache_clear()
+    assert live == [], f"wind speeds fitted live (add them to NPD_FROZEN): {sorted(set(live))}"
+
+
 if __name__ == "__main__":
     for env_id in sorted(ENV_SPECS):
         print(f'    "{env_id}": "{trajectory_digest(env_id)}",')

@@ -58,8 +58,32 @@ def lorentz(f: np.ndarray, std: float, T: float) -> np.ndarray:
     return 4.0 * std**2 * T / (1.0 + (2.0 * math.pi * np.asarray(f) * T) ** 2)
 
 
-@functools.lru_cache(maxsize=64)
-def npd_filter(u0: float) -> tuple[float, float, float, float]:
+#: :func:`fit_npd_filter` at the wind speeds of the registered ids and the dp-bench-v2 scenarios, frozen. The fit is
+#: iterative and its result moves in the 9th significant digit with numpy's SIMD dispatch (on an AVX-512 machine
+#: numpy's exp, log and power differ in the last bit from its X86-64-v3 ones), which made those ids' seed-0
+#: trajectories and the suite's episodes depend on the CPU. These are the fit's values on the X86-64-v3 dispatch,
+#: the one every -v2 digest and dp-bench-v2 result was recorded on, regenerated on any machine by
+#: ``NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL" python -m dp_gym.disturbances.wind_v2`` (and tested to equal a
+#: live fit to 1e-6 relative). Other wind speeds are fitted live (CPU-dependent in the last digits).
+NPD_FROZEN: dict[float, tuple[float, float, float, float]] = {
+    12.0: (float.fromhex('0x1.ced4228a67e0ap-1'), float.fromhex('0x1.33fac406b5fc0p+5'),
+            float.fromhex('0x1.c48fd5d673117p-1'), float.fromhex('0x1.0fefd5238170cp+1')),
+    13.447968750000001: (float.fromhex('0x1.0bbbbec76579bp+0'), float.fromhex('0x1.2a4fd8c3e0628p+5'),
+                          float.fromhex('0x1.0b3b59587d628p+0'), float.fromhex('0x1.095197a048431p+1')),
+    17.149687500000002: (float.fromhex('0x1.6cf5a121c7a5ap+0'), float.fromhex('0x1.1690dcfdbd2a6p+5'),
+                          float.fromhex('0x1.7ca02193ef5a8p+0'), float.fromhex('0x1.f6f0ee25fe492p+0')),
+    18.0: (float.fromhex('0x1.84155fe082262p+0'), float.fromhex('0x1.12c754b2011a1p+5'),
+            float.fromhex('0x1.984bd4cfe2596p+0'), float.fromhex('0x1.f186b6aa6b0d0p+0')),
+    20.36525390625: (float.fromhex('0x1.c5c7d01a2c670p+0'), float.fromhex('0x1.09554c6333f5ep+5'),
+                      float.fromhex('0x1.e83190c64f0f5p+0'), float.fromhex('0x1.e3e07eaafb149p+0')),
+    20.47: (float.fromhex('0x1.c8bc0a6e49ac9p+0'), float.fromhex('0x1.08f26fe9527bfp+5'),
+             float.fromhex('0x1.ebd3debe60fc1p+0'), float.fromhex('0x1.e35077a3c7f8cp+0')),
+    22.045: (float.fromhex('0x1.f594a5efa1a06p+0'), float.fromhex('0x1.036cc6051599fp+5'),
+              float.fromhex('0x1.11b43af312459p+1'), float.fromhex('0x1.db3b091598b43p+0')),
+}
+
+
+def fit_npd_filter(u0: float) -> tuple[float, float, float, float]:
     """``(std_1, T_1, std_2, T_2)`` of two first-order components whose summed spectrum fits the NPD spectrum
     at ``u0`` [m/s] (least squares on log S over :data:`FIT_BAND`, log-spaced)."""
     f = np.geomspace(*FIT_BAND, 200)
@@ -75,6 +99,12 @@ def npd_filter(u0: float) -> tuple[float, float, float, float]:
     sol = least_squares(resid, p0)
     s1, t1, s2, t2 = (float(v) for v in np.exp(sol.x))
     return (s1, t1, s2, t2) if t1 >= t2 else (s2, t2, s1, t1)
+
+
+@functools.lru_cache(maxsize=64)
+def npd_filter(u0: float) -> tuple[float, float, float, float]:
+    """:func:`fit_npd_filter`, from :data:`NPD_FROZEN` at the wind speeds listed there (the same on every CPU)."""
+    return NPD_FROZEN.get(float(u0)) or fit_npd_filter(u0)
 
 
 def gust_components(cfg) -> tuple[float, float, float, float]:
@@ -119,3 +149,9 @@ def step(A, o, st, j, K, n, x, y, psi, c, s, u, v, r, vcx, vcy):
 PROCESS = Process(name="wind_v2", params=PARAMS, state=STATE, draws=2, init_draws=2, output="force", step=step,
                   pack=pack, active=active, initial=initial, gate="w2_on", slot=PROCESS_SLOTS["wind_v2"],
                   init_from_key=True)
+
+
+if __name__ == "__main__":  # regenerate NPD_FROZEN (run it on the X86-64-v3 dispatch: see NPD_FROZEN)
+    for _u in NPD_FROZEN:
+        _h = [f"float.fromhex({x.hex()!r})" for x in fit_npd_filter(_u)]
+        print(f"    {_u!r}: ({_h[0]}, {_h[1]},\n        {' ' * len(repr(_u))}{_h[2]}, {_h[3]}),")
