@@ -96,6 +96,30 @@ def test_reward_sums_to_minus_the_benchmark_cost(actuation: str, monkeypatch) ->
             assert all(r["reversals_per_min"] > 10 for r in rows)  # the wear terms are exercised
 
 
+def test_log_form_sums_to_the_log_of_the_benchmark_cost() -> None:
+    """``log``: the rewards of an episode sum to ``-scale log2(1 + J / J0)`` with ``J`` the benchmark runner's own
+    cost of the same episode (so, as ``J0 -> 0``, to the episode's v2 score up to a policy-independent constant),
+    also with a loss of position (``J`` then the running cost plus the charge); the info's cost is unchanged."""
+    scn = _scenario()
+    seeds = [3, 4]
+    rows = run_batch(scn, "reference", seeds, isolate=False)
+    J = np.array([r["cost"] for r in rows])
+    for j0 in (0.5, 0.05):
+        total, cost = _rollout(scn, seeds, "reference", form="log", log_offset=j0, scale=100.0)
+        np.testing.assert_allclose(cost, J, rtol=1e-9)
+        np.testing.assert_allclose(total, -100.0 * np.log2(1.0 + J / j0), rtol=2e-5)
+    total, cost = _rollout(scn, seeds, "reference", form="log", watch_radius=0.05, lop_cost=7.0)
+    assert np.all(cost > 7.0)
+    np.testing.assert_allclose(total, -100.0 * np.log2(1.0 + cost / 0.5), rtol=2e-5)
+    # scores: two episodes of the same seed, one at half the cost of the other, differ by 100 points, as the score
+    rc = RunningCost(BenchmarkReward(form="log", log_offset=1e-9, startup=0.0), 2, 0.1, 100, np.ones(3))
+    rc.reset_rows(np.ones(2, bool), np.array([1.0, 0.5]), np.zeros(2))
+    out = sum(rc.step(np.array([1.0, 0.5]), np.zeros(2), np.zeros((2, 3))) for _ in range(100))
+    assert out[0] - out[1] == pytest.approx(1.0, rel=1e-6)
+    with pytest.raises(ValueError, match="log_offset"):
+        BenchmarkReward(form="log", log_offset=0.0)
+
+
 def test_squared_form_and_lop_penalty() -> None:
     """``squared`` sums to the squared-RMS proxy; a loss of position costs ``lop_cost`` once."""
     scn = _scenario()
@@ -238,7 +262,7 @@ def test_eval_scenarios_checked() -> None:
 # --- recipes ------------------------------------------------------------------------------------------------
 V3_RECIPES = {"ppo_v3_pure": "ppo", "ppo_v3_residual_reference": "ppo", "ppo_v3_residual_extended": "ppo",
               "recurrentppo_v3_raw": "recurrentppo", "sac_v3_residual_extended": "sac", "ppo_v3_pure_bc": "ppo",
-              "ppo_v3_residual_extended_sde": "ppo"}
+              "ppo_v3_residual_extended_sde": "ppo", "ppo_v3_residual_extended_log": "ppo"}
 
 
 def test_v3_recipes_equal_step_budgets() -> None:
@@ -411,6 +435,11 @@ def test_losing_position_never_pays() -> None:
     assert off > late > later  # and holding longer is never penalised
     assert min(off, late, later) >= spec.lop_cost + hold_cost_bound(spec, dt)
     assert kept == pytest.approx(late, rel=1e-12)  # nothing is charged after the loss
+    # the log form is a monotone map of the same totals: the same verdicts
+    off, late, later, hold, kept = episodes(form="log")
+    assert min(off, late, later) > hold and off > late > later
+    assert kept == pytest.approx(late, rel=1e-12)
+    assert min(off, late, later) >= np.log2(1.0 + (spec.lop_cost + hold_cost_bound(spec, dt)) / spec.log_offset)
 
 
 def test_cost_terms_table_means_the_held_episodes():

@@ -21,6 +21,15 @@ Two per-step forms (``reward_kwargs: {form: ...}``):
 * ``squared``: the RMS terms replaced by their squares (``S_p / (D p_ref^2)``, a Markov per-step cost
   ``e_p^2 dt / (D p_ref^2)``); the fuel and wear terms as above. Its sum is ``-scale J_sq`` with
   ``J_sq = (pos_rms / p_ref)^2 + (heading_rms / psi_ref)^2 + ...``: a monotone proxy, not the cost itself.
+* ``log``: the running cost of ``increment`` through the score's logarithm,
+  ``r_k = -scale (log2(J0 + C_k) - log2(J0 + C_{k-1}))`` with ``C_k = J_k`` plus any loss-of-position charge so
+  far and ``J0 = log_offset``; the rewards of an episode telescope to ``-scale log2(1 + C / J0)``. The v2 score of
+  an episode is ``100 + 100 log2(J_ref / J)`` (:func:`~dp_gym.benchmark.stats.paired_scores`), so with
+  ``J0 -> 0`` and ``scale = 100`` the return is the episode's score up to the policy-independent
+  ``100 + 100 log2(J_ref J0)``: a relative cut in cost is worth the same in a calm episode (J ~ 1) as in a rough
+  one (J ~ 2-5), where ``increment`` weighs the absolute cut. ``J0 > 0`` keeps the first scored steps (``C_k``
+  near 0) from dominating the episode: a step's weight is ``1 / (J0 + C_k)``. Monotone in ``C``, so every property
+  of the loss-of-position charges below holds for it too.
 
 A *loss of position* (the first step with ``e_p > watch_radius`` or ``|e_psi| > heading_alarm``, or a non-finite
 error: a failed episode in the benchmark, the worst score) is charged once per episode, in units of ``J``, by
@@ -74,7 +83,7 @@ REWARDS: dict[str, str] = {
     "benchmark_v2": "minus the per-step terms of the dp-bench-v2 cost, scaled (baselines.rl.reward)",
 }
 """The recipe key ``reward``: its values and what they mean."""
-FORMS = ("increment", "squared")
+FORMS = ("increment", "squared", "log")
 LOP_CHARGES = ("floor", "once")
 
 _METRICS = ("pos_rms", "heading_rms", "fuel", "thrust_rate", "reversals_per_min")
@@ -105,13 +114,18 @@ class BenchmarkReward:
     scale: float = 100.0
     """reward = -scale x cost (a reference-like episode, J ~ 1-3, returns ~ -100 to -300)"""
     form: str = "increment"
-    """``increment`` (sum = -scale J) or ``squared`` (Markov; RMS terms squared)"""
+    """``increment`` (sum = -scale J), ``squared`` (Markov; RMS terms squared) or ``log`` (sum = -scale log2(1 +
+    J / log_offset): the score's logarithm)"""
+    log_offset: float = 0.5
+    """``J0`` of the ``log`` form [units of J] (about a third of a v2 suite episode's J, 0.8-2.5 for the extended
+    policy); used by ``log`` only"""
 
     def __post_init__(self) -> None:
         if not isinstance(self.weights, CostWeightsV2):
             raise TypeError(f"reward_kwargs.weights must be CostWeightsV2 fields, got {self.weights!r}")
         for name, low, strict in (("startup", 0.0, False), ("watch_radius", 0.0, True),
-                                  ("heading_alarm", 0.0, True), ("lop_cost", 0.0, False), ("scale", 0.0, True)):
+                                  ("heading_alarm", 0.0, True), ("lop_cost", 0.0, False), ("scale", 0.0, True),
+                                  ("log_offset", 0.0, True)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(float(v)) or (
                     float(v) <= low if strict else float(v) < low):
@@ -225,7 +239,7 @@ class RunningCost:
         D = self.duration
         m = np.array([t.size for t in self.groups], dtype=np.float64)[self.group]  # each row's actuator count
         wear = M.command_metrics(sums[:, 2], sums[:, 3], sums[:, 4], D, m)
-        if self.spec.form == "increment":
+        if self.spec.form != "squared":
             err = np.sqrt(sums[:, :2] / D) * self.factors[:2]
         else:
             err = sums[:, :2] / D * self.factors[:2] ** 2
@@ -234,7 +248,9 @@ class RunningCost:
 
     def step(self, e_p: Any, e_psi: Any, thrust: Any) -> np.ndarray:
         """One interval of every row: errors at its end sample, the command ``thrust`` (n, m) held over it.
-        Returns the cost increment (n,) [units of J] (``J_k - J_{k-1}``, plus ``lop_cost`` at a first loss)."""
+        Returns the cost increment (n,) [units of J] (``J_k - J_{k-1}``, plus the loss-of-position charge at a first
+        loss); of the ``log`` form, the increment of ``log2(1 + C_k / J0)`` (``C_k`` = :attr:`total`)."""
+        before = self.J + self.charge if self.spec.form == "log" else None
         e_p = np.asarray(e_p, dtype=np.float64)
         e_psi = np.asarray(e_psi, dtype=np.float64)
         T = np.asarray(thrust, dtype=np.float64).reshape(self.n, self.m)
@@ -266,7 +282,14 @@ class RunningCost:
         self.lop |= lost
         charge = self.lop_charge(J) * lost
         self.charge += charge
+        if before is not None:  # log2(J0 + C_k) - log2(J0 + C_{k-1}), C_k - C_{k-1} = out + charge
+            return np.log1p((out + charge) / (self.spec.log_offset + before)) / math.log(2.0)
         return out + charge
+
+    @property
+    def total(self) -> np.ndarray:
+        """The episode's cost so far (n,) [units of J]: the running cost plus the loss-of-position charge."""
+        return self.J + self.charge
 
     def lop_charge(self, J: np.ndarray) -> np.ndarray:
         """The charge (n,) [units of J] of a loss of position at the current step of each row, after its running
