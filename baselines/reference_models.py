@@ -168,24 +168,36 @@ def reference_row(state, r, R, eta_d, eta_d_dot, eta_d_ddot, nxt):
             nxt[3 + j] = R.Phi[1, 0] * e + R.Phi[1, 1] * v + R.Gam[1] * rr
             nxt[6 + j] = acc
         return
-    h = R.h
-    for j in range(3):  # Smooth3: semi-implicit Euler substeps of the limited 3rd-order filter
-        e, vv, aa = state[j], state[3 + j], state[6 + j]
-        eta_d[j] = e
-        eta_d_dot[j] = vv
-        eta_d_ddot[j] = aa
-        rr = r[j] if j < 2 else e + wrap_scalar(r[j] - e)
-        for _ in range(R.substeps):
-            jerk = R.k3 * (rr - e) - R.k2 * vv - R.k1 * aa
-            aa = min(max(aa + h * jerk, -R.a_max[j]), R.a_max[j])
-            v_new = vv + h * aa
-            if abs(v_new) >= R.v_max[j]:  # velocity limit: hold it, no acceleration beyond it
-                v_new = min(max(v_new, -R.v_max[j]), R.v_max[j])
-                if aa * v_new > 0.0:
-                    aa = 0.0
-            e += 0.5 * h * (vv + v_new)
-            vv = v_new
-        nxt[j], nxt[3 + j], nxt[6 + j] = e, vv, aa
+    # Smooth3: semi-implicit Euler substeps of the limited 3rd-order filter, the three axes side by side (three
+    # independent dependency chains per substep instead of one; the same operations per axis, in the same order)
+    for j in range(3):
+        eta_d[j] = state[j]
+        eta_d_dot[j] = state[3 + j]
+        eta_d_ddot[j] = state[6 + j]
+    e0, v0, a0 = state[0], state[3], state[6]
+    e1, v1, a1 = state[1], state[4], state[7]
+    e2, v2, a2 = state[2], state[5], state[8]
+    r0, r1, r2 = r[0], r[1], e2 + wrap_scalar(r[2] - e2)
+    for _ in range(R.substeps):
+        e0, v0, a0 = _smooth3_substep(e0, v0, a0, r0, R.k1, R.k2, R.k3, R.h, R.a_max[0], R.v_max[0])
+        e1, v1, a1 = _smooth3_substep(e1, v1, a1, r1, R.k1, R.k2, R.k3, R.h, R.a_max[1], R.v_max[1])
+        e2, v2, a2 = _smooth3_substep(e2, v2, a2, r2, R.k1, R.k2, R.k3, R.h, R.a_max[2], R.v_max[2])
+    nxt[0], nxt[3], nxt[6] = e0, v0, a0
+    nxt[1], nxt[4], nxt[7] = e1, v1, a1
+    nxt[2], nxt[5], nxt[8] = e2, v2, a2
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _smooth3_substep(e, vv, aa, rr, k1, k2, k3, h, a_max, v_max):
+    """One semi-implicit Euler substep ``h`` [s] of one axis of :class:`Smooth3`: jerk of the 3rd-order filter
+    towards ``rr``, acceleration limited to ``a_max``, velocity to ``v_max`` (at the limit: held, and no
+    acceleration beyond it). Returns ``(e, v, a)``; branch-free (selects), so axes and rows interleave."""
+    jerk = k3 * (rr - e) - k2 * vv - k1 * aa
+    aa = min(max(aa + h * jerk, -a_max), a_max)
+    v_raw = vv + h * aa
+    v_new = min(max(v_raw, -v_max), v_max)  # = v_raw below the limit
+    aa = 0.0 if (abs(v_raw) >= v_max and aa * v_new > 0.0) else aa
+    return e + 0.5 * h * (vv + v_new), v_new, aa
 
 
 @numba.njit(cache=True, error_model="numpy")

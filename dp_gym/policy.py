@@ -45,8 +45,12 @@ def wrap(a: np.ndarray | float) -> np.ndarray:
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def wrap_scalar(a: float) -> float:
-    """:func:`wrap` for one float inside compiled code (the same formula)."""
-    return math.pi - ((math.pi - a) % _TWO_PI)
+    """:func:`wrap` for one float inside compiled code (the same formula). ``b % 2 pi`` is ``b`` itself for ``0 <= b <
+    2 pi`` (Python's float modulo, exactly), so that case skips the modulo: the same bits, a few times faster."""
+    b = math.pi - a
+    if 0.0 <= b < _TWO_PI:
+        return math.pi - b
+    return math.pi - (b % _TWO_PI)
 
 
 def unwrap_to(angle: np.ndarray, reference: np.ndarray) -> np.ndarray:
