@@ -462,3 +462,35 @@ def test_cost_terms_table_means_the_held_episodes():
     assert lines[2].startswith("| calm | a | 2 | 1.5000 | 0.1000 |") and lines[2].endswith("| 1.7000 | 88 % |")
     assert lines[3].startswith("| calm | b | 1 | 1.8000 |")
     assert len(lines) == 4
+
+
+def test_ship_best_takes_the_best_in_training_evaluation(tmp_path, monkeypatch):
+    """``scripts/rl_ship_model.py --best``: ships ``best_model.zip`` / ``best_vecnormalize.pkl`` as the model and
+    records the evaluation they are (the first with the highest v2 score, as the training callback keeps it)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "rl_ship_model.py"
+    spec = importlib.util.spec_from_file_location("rl_ship_model", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    run = tmp_path / "run"
+    run.mkdir()
+    for f, text in (("model.zip", "final"), ("vecnormalize.pkl", "final-vn"), ("best_model.zip", "best"),
+                    ("best_vecnormalize.pkl", "best-vn"), ("config.json", "{}")):
+        (run / f).write_text(text)
+    (run / "evaluations.csv").write_text(
+        "timesteps,mean_return,std_return,wall_time,v2_score,v2_failure_rate,v2_lop_rate\n"
+        "2000384,1.0,0.1,10.0,126.5,0,0\n4000256,0.5,0.1,20.0,126.8,0,0\n6000128,2.0,0.1,30.0,126.8,0,0\n"
+        "8000000,3.0,0.1,40.0,122.7,0,0\n")
+    monkeypatch.setattr(mod, "MODELS", tmp_path / "models")
+    out = mod.ship(run, "x_best", best=True)
+    assert (out / "model.zip").read_text() == "best" and (out / "vecnormalize.pkl").read_text() == "best-vn"
+    sel = json.loads((out / "selection.json").read_text())
+    assert sel["model"] == "best" and sel["timesteps"] == 4000256 and sel["value"] == 126.8
+    assert sel["criterion"] == "v2_score"
+    out = mod.ship(run, "x_final")
+    assert (out / "model.zip").read_text() == "final" and not (out / "selection.json").exists()
+    (run / "best_model.zip").unlink()
+    with pytest.raises(SystemExit, match="missing"):
+        mod.ship(run, "y", best=True)
