@@ -211,10 +211,12 @@ class ExtendedPipeline:
             sel = rows[w0 == w]
             g = self.gains(float(w))
             out = np.empty((sel.size, self.EST.stop))
-            passive_step_rows(np.ascontiguousarray(st[sel, self.EST]), np.ascontiguousarray(y[sel]),
-                              np.ascontiguousarray(st[sel, self.TAU]), passive_constants(g), self.dt / g.substeps,
-                              g.substeps, out, np.ascontiguousarray(fix[sel]))
-            st[sel, self.EST] = out
+            whole = sel.size == st.shape[0]  # every row, one wave filter (rows ascending): slices, no gathering
+            pick = slice(None) if whole else sel
+            passive_step_rows(np.ascontiguousarray(st[pick, self.EST]), np.ascontiguousarray(y[pick]),
+                              np.ascontiguousarray(st[pick, self.TAU]), passive_constants(g), self.dt / g.substeps,
+                              g.substeps, out, np.ascontiguousarray(fix[pick]))
+            st[pick, self.EST] = out
 
     def observe(self, obs: np.ndarray, state: np.ndarray | None,
                 episode_start: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:

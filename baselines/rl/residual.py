@@ -97,6 +97,10 @@ class ResidualPipeline:
         version = observation_version_of(obs)
         width = VERSIONS[version].dim
         for mode, rows in (("setpoint", ~traj), ("trajectory", traj)):
+            if rows.all():  # one mode for every row (an evaluation env, or no tracking rows): no row gathering
+                self.bases[mode].observation_version = version
+                a, st = self.bases[mode].predict(obs[:, :width], base_state, start)
+                return np.asarray(a, dtype=np.float64), st
             if rows.any():
                 self.bases[mode].observation_version = version
                 a[rows], st[rows] = self.bases[mode].predict(obs[rows, :width], base_state[rows], start[rows])
