@@ -22,6 +22,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="the pure (no residual) learned groups (default: the groups with 'pure' in their name)")
     p.add_argument("--reference", default="reference", help="label of the reference policy (default reference)")
     p.add_argument("--extended", default="extended", help="label of the extended controller (default extended)")
+    p.add_argument("--min-seeds", type=int, default=5,
+                   help="members a group needs to compete for criteria 1 and 2 (the goal's 5 seeds pooled; default 5)")
     args = p.parse_args(argv)
     try:
         summary = json.loads((args.run / "summary.json").read_text())
@@ -32,7 +34,7 @@ def main(argv: list[str] | None = None) -> int:
     names = sorted({g["group"] for g in summary.get("groups") or []})
     pure = args.pure if args.pure is not None else [g for g in names if "pure" in g]
     try:
-        crit = goal_check(summary, groups, pure, args.reference, args.extended)
+        crit = goal_check(summary, groups, pure, args.reference, args.extended, args.min_seeds)
     except ValueError as exc:
         p.error(str(exc))
     suite = summary.get("suite") or {}

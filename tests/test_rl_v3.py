@@ -328,7 +328,7 @@ def test_goal_check_verdicts() -> None:
 
     def verdict(**kw):
         s, groups = _summary(**kw)
-        return {c.name: c.met for c in goal_check(s, groups, ["ppo_pure"])}
+        return {c.name: c.met for c in goal_check(s, groups, ["ppo_pure"], min_seeds=2)}
 
     v = verdict(lop=(1, 1, 1))
     assert all(v.values()), v
@@ -341,6 +341,22 @@ def test_goal_check_verdicts() -> None:
                                                    ("current", "current_wind", "moderate_sea", "rough_sea")]
     v = verdict(lop=(0, 0, 1))  # the residual group loses position more often than the reference
     assert [k for k, x in v.items() if not x] == ["ppo_res_ext: loss-of-position rate <= reference's"]
+    # the goal's "5 seeds pooled": a group of fewer seeds does not compete in criteria 1 and 2, whatever it scores
+    s, groups = _summary(lop=(1, 1, 1))
+    crit = goal_check(s, groups, ["ppo_pure"])  # min_seeds 5: both groups have 2 seeds
+    assert [c.met for c in crit][:6] == [False] * 6 and "no group of 5 seeds" in crit[1].figure
+    assert all(c.met for c in crit[6:])  # the loss-of-position criterion still holds every group
+    s["groups"] += [{**g, "group": "ppo_big"} for g in s["groups"] if g["group"] == "ppo_res_ext"]
+    for g in s["groups"]:
+        if g["group"] == "ppo_big":
+            g.update(score=g["score"] - 1.0)  # one point below the 2-seed group everywhere
+    groups["ppo_big"] = [f"res_s{i}" for i in range(5)]
+    s["overall"] += [{"policy": f"res_s{i}", "n": 40, "lop": 1} for i in range(2, 5)]
+    crit = {c.name: c for c in goal_check(s, groups, ["ppo_pure"])}
+    best = crit["best learned >= extended on the aggregate"]
+    assert best.figure.startswith("ppo_big: 134.0") and "not competing: ppo_pure, ppo_res_ext" in best.figure
+    with pytest.raises(ValueError, match="min_seeds"):
+        goal_check(s, groups, ["ppo_pure"], min_seeds=0)
 
 
 def test_goal_check_script(tmp_path, capsys) -> None:
@@ -354,7 +370,7 @@ def test_goal_check_script(tmp_path, capsys) -> None:
     s, groups = _summary(lop=(0, 0, 1))
     (tmp_path / "summary.json").write_text(json.dumps(s))
     (tmp_path / "config.json").write_text(json.dumps({"groups": groups}))
-    assert mod.main([str(tmp_path)]) == 0
+    assert mod.main([str(tmp_path), "--min-seeds", "2"]) == 0
     out = capsys.readouterr().out
     assert "missed: ppo_res_ext: loss-of-position rate" in out and "Goal not reached" in out
     with pytest.raises(SystemExit):
@@ -494,3 +510,28 @@ def test_ship_best_takes_the_best_in_training_evaluation(tmp_path, monkeypatch):
     (run / "best_model.zip").unlink()
     with pytest.raises(SystemExit, match="missing"):
         mod.ship(run, "y", best=True)
+
+
+def test_paired_diff_pairs_by_seed(tmp_path):
+    """``scripts/rl_paired_diff.py``: the group's members' mean score minus the other policy's, paired by scenario
+    and seed; the aggregate is the mean over scenarios; a constant difference has a zero-width interval."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "rl_paired_diff.py"
+    spec = importlib.util.spec_from_file_location("rl_paired_diff", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    rows = ["scenario,policy,seed,score"]
+    for scn, shift in (("calm", 1.0), ("rough", 3.0)):
+        for seed in range(4):
+            base = 100.0 + 10.0 * seed  # the seeds differ by far more than the policies
+            rows += [f"{scn},extended,{seed},{base}", f"{scn},a_s0,{seed},{base + shift - 1.0}",
+                     f"{scn},a_s1,{seed},{base + shift + 1.0}"]
+    (tmp_path / "episodes.csv").write_text("\n".join(rows) + "\n")
+    (tmp_path / "config.json").write_text(json.dumps({"groups": {"a": ["a_s0", "a_s1"]}}))
+    res = mod.paired_differences(tmp_path, "a")
+    assert res["calm"] == pytest.approx((1.0, 1.0, 1.0)) and res["rough"] == pytest.approx((3.0, 3.0, 3.0))
+    assert res["all"] == pytest.approx((2.0, 2.0, 2.0))
+    with pytest.raises(SystemExit, match="no group"):
+        mod.paired_differences(tmp_path, "b")

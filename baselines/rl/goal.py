@@ -13,11 +13,12 @@ the aggregate. The single policies (reference, extended) are in ``overall`` (agg
    its members) than the reference.
 
 Group members come from the run's ``config.json`` (``groups``), the LOP counts of each member from ``overall``.
+Criteria 1 and 2 are the goal's "5 seeds pooled": only groups of at least ``min_seeds`` members (5) compete in
+them (a smaller group is named in the figure, not chosen); criterion 3 holds every learned group.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -73,9 +74,12 @@ def lop_rate(summary: Mapping[str, Any], labels: Sequence[str]) -> tuple[float, 
 
 
 def goal_check(summary: Mapping[str, Any], groups: Mapping[str, Sequence[str]], pure: Sequence[str],
-               reference: str = "reference", extended: str = "extended") -> list[Criterion]:
+               reference: str = "reference", extended: str = "extended", min_seeds: int = 5) -> list[Criterion]:
     """The three criteria of the module doc; ``groups`` maps each group to its member labels, ``pure`` names the
-    pure (no residual) groups. Refuses a summary without groups, or a ``pure`` name that is not a group."""
+    pure (no residual) groups, ``min_seeds`` the members a group needs to compete in criteria 1 and 2. Refuses a
+    summary without groups, a ``pure`` name that is not a group, or ``min_seeds < 1``."""
+    if isinstance(min_seeds, bool) or not isinstance(min_seeds, int) or min_seeds < 1:
+        raise ValueError(f"min_seeds must be an integer >= 1, got {min_seeds!r}")
     cells = _by_group(summary)
     if not cells:
         raise ValueError("no groups in summary.json (run dp-gym bench with --groups)")
@@ -87,23 +91,33 @@ def goal_check(summary: Mapping[str, Any], groups: Mapping[str, Sequence[str]], 
         raise ValueError(f"groups {missing} have no member list (config.json 'groups')")
     out: list[Criterion] = []
     agg = {g: c["all"] for g, c in cells.items() if "all" in c}
+    small = sorted(g for g in agg if len(groups[g]) < min_seeds)
+    eligible = {g: a for g, a in agg.items() if g not in small}
+    note = f" (fewer than {min_seeds} seeds, not competing: {', '.join(small)})" if small else ""
     # 1. a pure learned policy at least the reference's, resolved
-    if pure:
-        best_pure = max(pure, key=lambda g: agg[g]["score_lo"] if g in agg else -math.inf)
-        a = agg.get(best_pure)
-        ok = a is not None and a["score"] >= 100.0 and a["score_lo"] > 100.0
-        out.append(Criterion("pure learned >= reference on the aggregate, interval above 100", ok,
-                             f"{best_pure}: {_fig(a) if a else 'no aggregate'}"))
+    pure_ok = [g for g in pure if g in eligible]
+    name1 = "pure learned >= reference on the aggregate, interval above 100"
+    if pure_ok:
+        best_pure = max(pure_ok, key=lambda g: eligible[g]["score_lo"])
+        a = eligible[best_pure]
+        ok = a["score"] >= 100.0 and a["score_lo"] > 100.0
+        out.append(Criterion(name1, ok, f"{best_pure}: {_fig(a)}"))
     else:
-        out.append(Criterion("pure learned >= reference on the aggregate, interval above 100", False,
-                             "no pure group given (--pure)"))
+        out.append(Criterion(name1, False, f"no pure group of {min_seeds} seeds (--pure {list(pure)}){note}"))
     # 2. the best learned policy against the extended controller
-    best = max(agg, key=lambda g: agg[g]["score"])
     ext = _policy(summary, extended)
-    ok = agg[best]["score"] >= ext["score"]
-    out.append(Criterion(f"best learned >= {extended} on the aggregate", ok,
-                         f"{best}: {_fig(agg[best])} vs {extended}: {_fig(ext)}"))
-    for scn in HARD_SCENARIOS:
+    if not eligible:
+        out.append(Criterion(f"best learned >= {extended} on the aggregate", False,
+                             f"no group of {min_seeds} seeds{note}"))
+        out.extend(Criterion(f"{scn}: best learned > {extended}", False, f"no group of {min_seeds} seeds")
+                   for scn in HARD_SCENARIOS)
+        best = None
+    else:
+        best = max(eligible, key=lambda g: eligible[g]["score"])
+        ok = eligible[best]["score"] >= ext["score"]
+        out.append(Criterion(f"best learned >= {extended} on the aggregate", ok,
+                             f"{best}: {_fig(eligible[best])} vs {extended}: {_fig(ext)}{note}"))
+    for scn in HARD_SCENARIOS if best is not None else ():
         g, e = cells[best].get(scn), _cell(summary, extended, scn)
         if g is None or e is None:
             out.append(Criterion(f"{scn}: best learned > {extended}", False, "scenario not in the run"))
