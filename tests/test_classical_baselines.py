@@ -312,6 +312,22 @@ def test_one_angle_wrap_convention() -> None:
     np.testing.assert_allclose(np.sin(w), np.sin(a), atol=1e-9)
     np.testing.assert_array_equal([wrap_scalar(x) for x in a], w)
     np.testing.assert_allclose([wrap_angle(x) for x in a], w, rtol=0, atol=1e-12)
+    # bit for bit inside compiled code too, its in-range fast path included (angles in range, near the branch
+    # cut, many turns away, and the special values)
+    import numba
+
+    @numba.njit
+    def wrap_all(x):
+        out = np.empty_like(x)
+        for i in range(x.size):
+            out[i] = wrap_scalar(x[i])
+        return out
+
+    rng = np.random.default_rng(0)
+    b = np.concatenate([rng.uniform(-np.pi, np.pi, 20000), rng.normal(0.0, 30.0, 20000), a,
+                        np.nextafter(np.pi, [0.0, 4.0]), np.nextafter(-np.pi, [0.0, -4.0]),
+                        [2 * np.pi, -2 * np.pi, -0.0, 5e-324, 1e300, -1e300, np.inf, -np.inf, np.nan]])
+    assert np.array_equal(wrap_all(b).view(np.int64), wrap(b).view(np.int64))
 
 
 def test_registered_ids_are_the_ones_tested() -> None:
