@@ -111,19 +111,18 @@ def goal_check(summary: Mapping[str, Any], groups: Mapping[str, Sequence[str]], 
                              f"no group of {min_seeds} seeds{note}"))
         out.extend(Criterion(f"{scn}: best learned > {extended}", False, f"no group of {min_seeds} seeds")
                    for scn in HARD_SCENARIOS)
-        best = None
     else:
         best = max(eligible, key=lambda g: eligible[g]["score"])
         ok = eligible[best]["score"] >= ext["score"]
         out.append(Criterion(f"best learned >= {extended} on the aggregate", ok,
                              f"{best}: {_fig(eligible[best])} vs {extended}: {_fig(ext)}{note}"))
-    for scn in HARD_SCENARIOS if best is not None else ():
-        g, e = cells[best].get(scn), _cell(summary, extended, scn)
-        if g is None or e is None:
-            out.append(Criterion(f"{scn}: best learned > {extended}", False, "scenario not in the run"))
-            continue
-        out.append(Criterion(f"{scn}: best learned > {extended}", g["score"] > e["score"],
-                             f"{best}: {_fig(g)} vs {extended}: {_fig(e)}"))
+        for scn in HARD_SCENARIOS:
+            g, e = cells[best].get(scn), _cell(summary, extended, scn)
+            if g is None or e is None:
+                out.append(Criterion(f"{scn}: best learned > {extended}", False, "scenario not in the run"))
+                continue
+            out.append(Criterion(f"{scn}: best learned > {extended}", g["score"] > e["score"],
+                                 f"{best}: {_fig(g)} vs {extended}: {_fig(e)}"))
     # 3. loss of position: no learned group worse than the reference
     r_rate, r_k, r_n = lop_rate(summary, [reference])
     for g in sorted(cells):
