@@ -25,12 +25,22 @@ def test_clone_keys_refused_by_name() -> None:
                         ({"bc_steps": 0}, "bc_steps must be a positive integer"),
                         ({"bc_epochs": 1.5}, "bc_epochs must be a positive integer"),
                         ({"bc_learning_rate": 0.0}, "bc_learning_rate must be a number > 0"),
-                        ({"bc_teacher": "extended", "residual": "reference"}, "needs residual: none")):
+                        ({"bc_teacher": "extended", "residual": "reference"}, "needs residual: none"),
+                        ({"bc_dagger_iters": -1}, "bc_dagger_iters must be an integer >= 0"),
+                        ({"bc_dagger_iters": 2.5}, "bc_dagger_iters must be an integer >= 0"),
+                        ({"bc_batch_size": -5}, "bc_batch_size must be an integer >= 0"),
+                        ({"bc_dagger_steps": 0}, "bc_dagger_steps must be a positive integer"),
+                        ({"bc_dagger_epochs": True}, "bc_dagger_epochs must be a positive integer"),
+                        ({"bc_lr_schedule": "linear"}, "bc_lr_schedule must be one of"),
+                        ({"bc_teacher": "none", "bc_dagger_iters": 1}, "needs a bc_teacher")):
         with pytest.raises(ConfigError, match=match):
             load_hyperparams("ppo", ENV_ID, "ppo_v3_pure", over)
     hp = load_hyperparams("ppo", ENV_ID, "ppo_v3_pure_bc")
     assert hp["bc_teacher"] == "extended" and hp["residual"] == "none" and hp["n_timesteps"] == 20_000_000
     check_clone({"bc_teacher": "none", "bc_steps": 1, "bc_epochs": 1, "bc_learning_rate": 1e-3})
+    hp = load_hyperparams("ppo", ENV_ID, "ppo_v3_pure_dagger")
+    assert hp["bc_dagger_iters"] == 4 and hp["bc_batch_size"] == 512 and hp["n_timesteps"] == 20_000_000
+    assert hp["bc_lr_schedule"] == "cosine"
 
 
 def test_discounted_returns_closed_form() -> None:
@@ -107,3 +117,65 @@ def test_cloned_run_writes_its_record(tmp_path) -> None:
     before = (run / "clone.json").stat().st_mtime_ns
     train("ppo", ENV_ID, resume=run, overrides={"n_timesteps": 256}, progress_bar=False)
     assert (run / "clone.json").stat().st_mtime_ns == before
+
+
+class _FixedLearner:
+    """A stand-in learner whose deterministic action is a fixed function of the step count (not the teacher's)."""
+
+    def __init__(self) -> None:
+        self.k = 0
+
+    def predict(self, obs, deterministic=True):
+        self.k += 1
+        a = np.zeros((obs.shape[0], 3), np.float32)
+        a[:, 0] = 0.3 * np.sin(0.1 * self.k)
+        a[:, 2] = -0.2
+        return a, None
+
+
+def test_dagger_labels_are_the_teachers_actions_on_the_learners_states() -> None:
+    """DAgger's collection: the env is driven by the learner (its action applied), and each step is labelled with
+    what the benchmark's ``extended`` policy would do there, its observer fed the force actually applied: checked
+    against the policy run beside a one-off native env driven by the same actions."""
+    from baselines.extended import TAU_PREV, ExtendedReferencePolicy
+    from baselines.rl.envs import env_config
+    from dp_gym.envs.vector import DPVectorEnv
+
+    hp, venv = _train_env({"randomization": None, "max_episode_steps": 400})
+    data = collect(venv, hp, 50, learner=_FixedLearner())
+    venv.close()
+    ref = _FixedLearner()
+    env = DPVectorEnv(4, config=env_config(ENV_ID, hp["env_kwargs"]), with_info=False)
+    obs, _ = env.reset(seed=[3, 4, 5, 6])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        pol = ExtendedReferencePolicy.from_env(env)
+    state, start = None, np.ones(4, bool)
+    for k in range(50):
+        a_teacher, state = pol.predict(obs, state=state, episode_start=start, deterministic=True)
+        start[:] = False
+        a = ref.predict(obs)[0]
+        np.testing.assert_allclose(data["actions"][k], a_teacher, atol=1e-6, err_msg=f"label, step {k}")
+        np.testing.assert_array_equal(data["applied"][k], a, err_msg=f"applied, step {k}")
+        state[:, TAU_PREV] = a * pol.tau_max  # the teacher's observer is fed what was applied
+        obs, *_ = env.step(a)
+    assert np.abs(data["applied"] - data["actions"]).max() > 0.05  # the learner is not the teacher
+
+
+def test_dagger_run_records_its_iterations_and_scores_the_clone(tmp_path) -> None:
+    """A DAgger run writes one record per iteration (learner-driven env steps, the refit's losses) and evaluates
+    the cloned network at step 0, before RL."""
+    import csv
+
+    from baselines.rl.train import train
+
+    over = {**TINY, "bc_dagger_iters": 2, "bc_dagger_steps": 30, "bc_dagger_epochs": 1, "bc_batch_size": 32,
+            "eval_freq": 128, "n_eval_episodes": 1, "eval_max_episode_steps": 20, "eval_anchors": False}
+    run = train("ppo", ENV_ID, "ppo_v3_pure_dagger", over, tmp_path / "r", seed=0, progress_bar=False)
+    info = json.loads((run / "clone.json").read_text())
+    assert info["lr_schedule"] == "cosine" and info["batch_size"] == 32 and info["dagger_env_steps"] == 2 * 30 * 4
+    assert [d["iteration"] for d in info["dagger"]] == [1, 2]
+    assert all(d["env_steps"] == 120 and len(d["epochs"]) == 1 and d["action_rms_vs_teacher"] >= 0
+               for d in info["dagger"])
+    steps = [int(float(r["timesteps"])) for r in csv.DictReader((run / "evaluations.csv").open())]
+    assert steps[0] == 0 and steps[-1] == 128

@@ -41,7 +41,8 @@ def save_model(model: Any, run_dir: Path) -> None:
 
 
 class RunCallback(BaseCallback):
-    """Training-episode log (``train_episodes.csv``), evaluation every ``eval_freq`` steps (``evaluations.csv``,
+    """Training-episode log (``train_episodes.csv``), evaluation every ``eval_freq`` steps and, for a cloned start,
+    at step 0 (``evaluations.csv``,
     ``best_model.zip``), checkpoints every ``checkpoint_freq`` steps, and a stop once ``max_wall_time`` seconds
     have passed since ``t0_wall`` (the run is then finalised like a finished one). ``on_eval(timesteps,
     mean_return)`` is called after each evaluation, once ``model.zip`` holds the evaluated model (so a run stopped
@@ -82,6 +83,8 @@ class RunCallback(BaseCallback):
             self.eval_file.write_text(EVAL_HEADER_V2 if self.v2 else EVAL_HEADER)
         if self.v2 and not self.v2_file.exists():
             self.v2_file.write_text(EVAL_V2_HEADER)
+        if n == 0 and ef > 0 and self.hp.get("bc_teacher", "none") != "none" and self.last_eval_t < 0:
+            self.run_eval()  # a cloned start: its score before RL, on the curves and a candidate for the best model
 
     def _on_step(self) -> bool:
         lines = []

@@ -88,6 +88,11 @@ PROJECT_KEYS: dict[str, Any] = {
     "bc_steps": 2000,  # demonstration steps per env of the cloned start
     "bc_epochs": 10,  # epochs of the cloned start's fit over the demonstrations
     "bc_learning_rate": 1.0e-3,  # Adam step of that fit
+    "bc_batch_size": 0,  # minibatch of that fit (0: batch_size)
+    "bc_lr_schedule": "constant",  # constant | cosine: that fit's Adam step held or decayed to 0 over each fit
+    "bc_dagger_iters": 0,  # DAgger iterations after the cloned start (the clone drives, the teacher labels)
+    "bc_dagger_steps": 1000,  # learner-driven steps per env of each DAgger iteration
+    "bc_dagger_epochs": 5,  # epochs of each DAgger refit over the aggregate
 }
 RUN_KEYS: dict[str, Any] = {**ZOO_KEYS, **PROJECT_KEYS}
 # rl_zoo3 keys that dp-gym train does not implement (refused by name rather than ignored)

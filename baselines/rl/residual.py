@@ -131,8 +131,13 @@ class ResidualPipeline:
     def act(self, state: np.ndarray, obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
         """Record the applied action (:meth:`command` of the network's ``actions``) in the base observer's
         thrust slot and advance the inner pipeline with it."""
+        return self.act_applied(state, obs, self.command(np.asarray(state), actions))
+
+    def act_applied(self, state: np.ndarray, obs: np.ndarray, applied: np.ndarray) -> np.ndarray:
+        """:meth:`act` for an ``applied`` action (N, 3) given directly (whoever chose it: a DAgger learner drives
+        the env while this pipeline's base labels the steps, ``baselines.rl.clone``)."""
         st = np.array(state, dtype=np.float64)
-        applied = self.command(st, actions).astype(np.float64)
+        applied = np.clip(np.asarray(applied, dtype=np.float64).reshape(-1, 3), -1.0, 1.0)
         st[:, self.B.start + self.tau_prev.start : self.B.start + self.tau_prev.stop] = applied * self.tau_max
         st[:, : self.P] = self.inner.act(st[:, : self.P], obs, applied)
         return st
