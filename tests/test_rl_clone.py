@@ -103,6 +103,15 @@ def test_fit_imitates_the_teacher() -> None:
               learning_rate=3e-3)
     assert log[-1]["actor_mse"] < 0.2 * log[0]["actor_mse"]
     assert log[-1]["critic_mse"] < log[0]["critic_mse"]
+    # the cosine schedule: the same start, a different path (the step shrinks), and it imitates as well
+    fresh = PPO("MlpPolicy", venv, seed=0, **algo_kwargs("ppo", hp))
+    cos = fit(fresh, obs, data["actions"].reshape(-1, 3), ret, np.ones(ret.shape, bool), epochs=60, batch_size=64,
+              learning_rate=3e-3, schedule="cosine")
+    assert cos[0] == log[0] and cos[-1] != log[-1]
+    assert cos[-1]["actor_mse"] < 0.2 * cos[0]["actor_mse"]
+    with pytest.raises(ValueError, match="bc_lr_schedule must be one of"):
+        fit(fresh, obs, data["actions"].reshape(-1, 3), ret, np.ones(ret.shape, bool), epochs=1, batch_size=64,
+            learning_rate=3e-3, schedule="linear")
     venv.close()
 
 

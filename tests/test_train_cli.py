@@ -221,8 +221,9 @@ def test_policy_kwargs_grammar_reads_every_shipped_recipe():
             if isinstance(block, dict) and isinstance(block.get("policy_kwargs"), str):
                 kw = policy_kwargs(block["policy_kwargs"])
                 assert "net_arch" in kw
-                if "activation_fn" in kw:
-                    assert kw["activation_fn"] is nn.Tanh
+                if "activation_fn" in kw:  # the class the text names (nn.Tanh, nn.ReLU, ...)
+                    named = block["policy_kwargs"].split("activation_fn=")[1].split(",")[0].split(")")[0]
+                    assert kw["activation_fn"] is getattr(nn, named.rsplit(".", 1)[-1]), (name, named)
                 seen += 1
     assert seen >= 10
     assert parse_policy_kwargs("dict(net_arch=dict(pi=[64], vf=[64]), activation_fn=th.nn.ReLU, x=-1.5, y=None, "
