@@ -262,7 +262,7 @@ def test_eval_scenarios_checked() -> None:
 # --- recipes ------------------------------------------------------------------------------------------------
 V3_RECIPES = {"ppo_v3_pure": "ppo", "ppo_v3_residual_reference": "ppo", "ppo_v3_residual_extended": "ppo",
               "recurrentppo_v3_raw": "recurrentppo", "sac_v3_residual_extended": "sac", "ppo_v3_pure_bc": "ppo",
-              "ppo_v3_residual_extended_sde": "ppo", "ppo_v3_residual_extended_log": "ppo"}
+              "ppo_v3_residual_extended_sde": "ppo", "ppo_v3_residual_extended_log": "ppo", "ppo_v3_pure_dagger": "ppo"}
 
 
 def test_v3_recipes_equal_step_budgets() -> None:
