@@ -62,23 +62,30 @@ def _train_env(overrides=None):
     return hp, make_train_env(ENV_ID, hp, seed=3)
 
 
-def test_demonstrations_are_the_teachers_actions() -> None:
-    """The recorded action of every step is what the benchmark's ``extended`` policy does on a one-off native
-    vector env with the same configuration and seeds, and the demonstration holds station (no episode ends)."""
+def _teacher_beside(hp):
+    """A one-off native 4-row env with the training env's configuration and seeds, and the ``extended`` policy
+    built from it (the benchmark's teacher run beside the learner)."""
     from baselines.extended import ExtendedReferencePolicy
     from baselines.rl.envs import env_config
     from dp_gym.envs.vector import DPVectorEnv
 
-    hp, venv = _train_env({"randomization": None, "max_episode_steps": 400})
-    data = collect(venv, hp, 60)
-    venv.close()
-    assert data["features"].shape[:2] == (60, 4) and data["actions"].shape == (60, 4, 3)
-    assert not data["dones"].any() and np.isfinite(data["rewards"]).all() and (data["rewards"] <= 0).all()
     env = DPVectorEnv(4, config=env_config(ENV_ID, hp["env_kwargs"]), with_info=False)
     obs, _ = env.reset(seed=[3, 4, 5, 6])
     with warnings.catch_warnings():  # the paper's design report (its Q1 condition fails; printed by the benchmark)
         warnings.simplefilter("ignore")
         pol = ExtendedReferencePolicy.from_env(env)
+    return env, obs, pol
+
+
+def test_demonstrations_are_the_teachers_actions() -> None:
+    """The recorded action of every step is what the benchmark's ``extended`` policy does on a one-off native
+    vector env with the same configuration and seeds, and the demonstration holds station (no episode ends)."""
+    hp, venv = _train_env({"randomization": None, "max_episode_steps": 400})
+    data = collect(venv, hp, 60)
+    venv.close()
+    assert data["features"].shape[:2] == (60, 4) and data["actions"].shape == (60, 4, 3)
+    assert not data["dones"].any() and np.isfinite(data["rewards"]).all() and (data["rewards"] <= 0).all()
+    env, obs, pol = _teacher_beside(hp)
     state, start = None, np.ones(4, bool)
     for k in range(60):
         a, state = pol.predict(obs, state=state, episode_start=start, deterministic=True)
@@ -146,19 +153,13 @@ def test_dagger_labels_are_the_teachers_actions_on_the_learners_states() -> None
     """DAgger's collection: the env is driven by the learner (its action applied), and each step is labelled with
     what the benchmark's ``extended`` policy would do there, its observer fed the force actually applied: checked
     against the policy run beside a one-off native env driven by the same actions."""
-    from baselines.extended import TAU_PREV, ExtendedReferencePolicy
-    from baselines.rl.envs import env_config
-    from dp_gym.envs.vector import DPVectorEnv
+    from baselines.extended import TAU_PREV
 
     hp, venv = _train_env({"randomization": None, "max_episode_steps": 400})
     data = collect(venv, hp, 50, learner=_FixedLearner())
     venv.close()
     ref = _FixedLearner()
-    env = DPVectorEnv(4, config=env_config(ENV_ID, hp["env_kwargs"]), with_info=False)
-    obs, _ = env.reset(seed=[3, 4, 5, 6])
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        pol = ExtendedReferencePolicy.from_env(env)
+    env, obs, pol = _teacher_beside(hp)
     state, start = None, np.ones(4, bool)
     for k in range(50):
         a_teacher, state = pol.predict(obs, state=state, episode_start=start, deterministic=True)
