@@ -203,6 +203,12 @@ def fit(model: Any, obs: np.ndarray, actions: np.ndarray, returns: np.ndarray, v
     return log
 
 
+def _value_tail(n_steps: int, gamma: float) -> int:
+    """The last steps of a segment whose discounted return is cut off (the return's horizon, 3 time constants
+    of ``gamma``), left out of the critic's fit."""
+    return min(n_steps - 1, int(np.ceil(3.0 / max(1.0 - gamma, 1e-6))))
+
+
 def _fit_data(chunks: list[dict[str, np.ndarray]], vn: Any, gamma: float) -> tuple[np.ndarray, ...]:
     """The aggregate of the collected ``chunks`` as fit arrays: features normalised with ``vn``'s current
     statistics, the teacher's actions, the discounted returns of each chunk's own rewards (normalised as PPO's)
@@ -216,7 +222,7 @@ def _fit_data(chunks: list[dict[str, np.ndarray]], vn: Any, gamma: float) -> tup
             if vn.norm_reward:  # PPO's reward: r / sqrt(var(discounted return) + eps), clipped (VecNormalize)
                 rew = np.clip(rew / np.sqrt(vn.ret_rms.var + vn.epsilon), -vn.clip_reward, vn.clip_reward)
         g = discounted_returns(rew, data["dones"], gamma)
-        tail = min(n_steps - 1, int(np.ceil(3.0 / max(1.0 - gamma, 1e-6))))  # the return's horizon, 3 time constants
+        tail = _value_tail(n_steps, gamma)
         m = np.ones(g.shape, bool)
         m[n_steps - tail :] = False
         obs.append(feats.reshape(-1, feats.shape[-1]))
@@ -226,7 +232,7 @@ def _fit_data(chunks: list[dict[str, np.ndarray]], vn: Any, gamma: float) -> tup
     return np.concatenate(obs), np.concatenate(act), np.concatenate(ret), np.concatenate(mask)
 
 
-def _lost(data: dict[str, np.ndarray]) -> dict[str, float]:
+def _collection_summary(data: dict[str, np.ndarray]) -> dict[str, float]:
     """A collection's summary: episodes ended, the mean reward per step, the RMS of applied - teacher action."""
     return {"episodes_done": int(data["dones"].sum()), "return_per_step": float(data["rewards"].mean()),
             "action_rms_vs_teacher": float(np.sqrt(np.mean((data["applied"] - data["actions"]) ** 2)))}
@@ -248,7 +254,7 @@ def clone_start(model: Any, venv: Any, hp: Mapping[str, Any], run_dir: Path, pro
     schedule = str(hp.get("bc_lr_schedule", "constant"))
     log = fit(model, *fit_args, int(hp["bc_epochs"]), batch, float(hp["bc_learning_rate"]), seed=seed,
               schedule=schedule)
-    tail = min(n_steps - 1, int(np.ceil(3.0 / max(1.0 - gamma, 1e-6))))
+    tail = _value_tail(n_steps, gamma)
     info: dict[str, Any] = {
         "teacher": hp["bc_teacher"], "env_steps": int(n_steps * venv.num_envs), "steps_per_env": n_steps,
         "episodes_done": int(data["dones"].sum()), "value_tail_steps": tail,
@@ -270,7 +276,7 @@ def clone_start(model: Any, venv: Any, hp: Mapping[str, Any], run_dir: Path, pro
             t_c = time.time() - ti
             ilog = fit(model, *_fit_data(chunks, vn, gamma), d_epochs, batch, float(hp["bc_learning_rate"]),
                        seed=seed + 1 + i, schedule=schedule)
-            dagger.append({"iteration": i + 1, "env_steps": int(d_steps * venv.num_envs), **_lost(d),
+            dagger.append({"iteration": i + 1, "env_steps": int(d_steps * venv.num_envs), **_collection_summary(d),
                            "collect_wall_s": round(t_c, 1), "wall_s": round(time.time() - ti, 1), "epochs": ilog})
             if progress:
                 print(f"DAgger {i + 1}/{iters}: learner-driven {dagger[-1]['env_steps']} env steps, "
