@@ -262,7 +262,8 @@ def test_eval_scenarios_checked() -> None:
 # --- recipes ------------------------------------------------------------------------------------------------
 V3_RECIPES = {"ppo_v3_pure": "ppo", "ppo_v3_residual_reference": "ppo", "ppo_v3_residual_extended": "ppo",
               "recurrentppo_v3_raw": "recurrentppo", "sac_v3_residual_extended": "sac", "ppo_v3_pure_bc": "ppo",
-              "ppo_v3_residual_extended_sde": "ppo", "ppo_v3_residual_extended_log": "ppo", "ppo_v3_pure_dagger": "ppo"}
+              "ppo_v3_residual_extended_sde": "ppo", "ppo_v3_residual_extended_log": "ppo", "ppo_v3_pure_dagger": "ppo",
+              "ppo_v3_pure_dagger_ref": "ppo"}
 
 
 def test_v3_recipes_equal_step_budgets() -> None:
@@ -279,6 +280,9 @@ def test_v3_recipes_equal_step_budgets() -> None:
             assert 64_000 <= hp["n_envs"] * hp["n_steps"] <= 256 * 1024, name
     assert {hps[n]["residual"] for n in hps} == {"none", "reference", "extended"}
     assert hps["recurrentppo_v3_raw"]["observation"] == "raw_recurrent"
+    # the eighth session's recipe differs from ppo_v3_pure_dagger in the feature set alone (no raw fix)
+    diff = {k for k in hps["ppo_v3_pure_dagger"] if hps["ppo_v3_pure_dagger"][k] != hps["ppo_v3_pure_dagger_ref"][k]}
+    assert diff == {"features"} and hps["ppo_v3_pure_dagger_ref"]["features"] == "reference"
 
 
 @pytest.mark.parametrize("name", ["ppo_v3_residual_extended", "sac_v3_residual_extended"])
