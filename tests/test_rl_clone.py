@@ -32,7 +32,9 @@ def test_clone_keys_refused_by_name() -> None:
                         ({"bc_dagger_steps": 0}, "bc_dagger_steps must be a positive integer"),
                         ({"bc_dagger_epochs": True}, "bc_dagger_epochs must be a positive integer"),
                         ({"bc_lr_schedule": "linear"}, "bc_lr_schedule must be one of"),
-                        ({"bc_teacher": "none", "bc_dagger_iters": 1}, "needs a bc_teacher")):
+                        ({"bc_teacher": "none", "bc_dagger_iters": 1}, "needs a bc_teacher"),
+                        ({"bc_teacher": "extended", "bc_freeze_normalize": 1}, "bc_freeze_normalize must be true or"),
+                        ({"bc_teacher": "none", "bc_freeze_normalize": True}, "bc_freeze_normalize true needs a")):
         with pytest.raises(ConfigError, match=match):
             load_hyperparams("ppo", ENV_ID, "ppo_v3_pure", over)
     hp = load_hyperparams("ppo", ENV_ID, "ppo_v3_pure_bc")
@@ -189,3 +191,28 @@ def test_dagger_run_records_its_iterations_and_scores_the_clone(tmp_path) -> Non
                for d in info["dagger"])
     steps = [int(float(r["timesteps"])) for r in csv.DictReader((run / "evaluations.csv").open())]
     assert steps[0] == 0 and steps[-1] == 128
+
+
+def test_frozen_normalisation_keeps_the_clones_statistics(tmp_path) -> None:
+    """bc_freeze_normalize: the statistics after RL (and after a resume) are those of the demonstrations the clone
+    was fitted on (n_envs x (bc_steps + 1) observations: the reset and every step); without it PPO's steps move
+    them."""
+    import pickle
+
+    from baselines.rl.train import train
+
+    def stats(run):
+        with (run / "vecnormalize.pkl").open("rb") as f:
+            vn = pickle.load(f)
+        return vn.obs_rms, vn.ret_rms
+
+    frozen = train("ppo", ENV_ID, "ppo_v3_pure_bc", {**TINY, "bc_freeze_normalize": True}, tmp_path / "f", seed=0,
+                   progress_bar=False)
+    moving = train("ppo", ENV_ID, "ppo_v3_pure_bc", TINY, tmp_path / "m", seed=0, progress_bar=False)
+    (fo, fr), (mo, mr) = stats(frozen), stats(moving)
+    n_demo = TINY["n_envs"] * (TINY["bc_steps"] + 1)
+    assert fo.count == pytest.approx(n_demo, abs=1e-3) and fr.count == pytest.approx(n_demo - TINY["n_envs"], abs=1)
+    assert mo.count >= n_demo + TINY["n_timesteps"] and mr.count > fr.count  # PPO's rollout moved them
+    train("ppo", ENV_ID, None, {"n_timesteps": 2 * TINY["n_timesteps"]}, resume=frozen, progress_bar=False)
+    fo2, _ = stats(frozen)
+    assert fo2.count == fo.count and np.array_equal(fo2.mean, fo.mean) and np.array_equal(fo2.var, fo.var)

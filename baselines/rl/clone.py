@@ -34,6 +34,11 @@ step schedule ``bc_lr_schedule`` (``constant``, or ``cosine`` decay to 0 over ea
 The demonstration and labelling steps are env steps the learner did not learn from by RL; they are reported in
 ``clone.json`` (steps, wall time, losses per epoch and iteration) and stated beside the PPO budget on the RL page.
 Resuming a run never re-clones.
+
+``bc_freeze_normalize`` (default false): after the cloned start, VecNormalize's observation and return statistics
+stay those the clone was fitted with, through RL and on resume (:func:`freeze_normalization`). Without it they
+keep moving under PPO: in a seventh/eighth-session run the standard deviation of the heading-error feature grew
+1.8x over 2 M PPO env steps, which scales the input the network's heading law was fitted on (``docs/rl.md``).
 """
 
 from __future__ import annotations
@@ -71,8 +76,8 @@ DAGGER_DEFAULTS: dict[str, int] = {"bc_batch_size": 0, "bc_dagger_iters": 0, "bc
 def check_clone(hp: Mapping[str, Any]) -> None:
     """Refuse the cloning keys by name: ``bc_teacher`` in :data:`BC_TEACHERS`; ``bc_steps``, ``bc_epochs``,
     ``bc_dagger_steps``, ``bc_dagger_epochs`` positive integers; ``bc_batch_size`` (0: the recipe's batch size),
-    ``bc_dagger_iters`` integers >= 0; ``bc_learning_rate`` > 0; a teacher needs a pure recipe (``residual:
-    none``); DAgger iterations need a teacher."""
+    ``bc_dagger_iters`` integers >= 0; ``bc_learning_rate`` > 0; ``bc_freeze_normalize`` a bool; a teacher needs
+    a pure recipe (``residual: none``); DAgger iterations and a frozen normalisation need a teacher."""
     teacher = hp.get("bc_teacher", "none")
     if teacher not in BC_TEACHERS:
         raise ValueError(f"bc_teacher must be one of {list(BC_TEACHERS)}, got {teacher!r}")
@@ -87,9 +92,25 @@ def check_clone(hp: Mapping[str, Any]) -> None:
     lr = hp.get("bc_learning_rate")
     if isinstance(lr, bool) or not isinstance(lr, int | float) or not np.isfinite(lr) or lr <= 0:
         raise ValueError(f"bc_learning_rate must be a number > 0, got {lr!r}")
+    freeze = hp.get("bc_freeze_normalize", False)
+    if not isinstance(freeze, bool):
+        raise ValueError(f"bc_freeze_normalize must be true or false, got {freeze!r}")
+    if freeze and teacher == "none":
+        raise ValueError("bc_freeze_normalize true needs a bc_teacher (it keeps the clone's statistics), "
+                         "got bc_teacher 'none'")
     if teacher != "none" and hp.get("residual", "none") != "none":
         raise ValueError(f"bc_teacher {teacher!r} clones a pure policy: it needs residual: none, "
                          f"got residual {hp.get('residual')!r}")
+
+
+def freeze_normalization(venv: Any, hp: Mapping[str, Any]) -> bool:
+    """With ``hp['bc_freeze_normalize']`` stop ``venv``'s VecNormalize from updating its statistics (observation and
+    return; module doc); returns whether it was frozen."""
+    vn = find_vecnormalize(venv)
+    if not hp.get("bc_freeze_normalize", False) or vn is None:
+        return False
+    vn.training = False
+    return True
 
 
 def _pipeline_layer(venv: Any) -> PipelineVecEnv:
@@ -296,4 +317,4 @@ def clone_start(model: Any, venv: Any, hp: Mapping[str, Any], run_dir: Path, pro
 
 
 __all__ = ["BC_LR_SCHEDULES", "BC_TEACHERS", "DAGGER_DEFAULTS", "check_clone", "clone_start", "collect",
-           "discounted_returns", "fit", "teacher_pipeline"]
+           "discounted_returns", "fit", "freeze_normalization", "teacher_pipeline"]

@@ -93,6 +93,7 @@ PROJECT_KEYS: dict[str, Any] = {
     "bc_dagger_iters": 0,  # DAgger iterations after the cloned start (the clone drives, the teacher labels)
     "bc_dagger_steps": 1000,  # learner-driven steps per env of each DAgger iteration
     "bc_dagger_epochs": 5,  # epochs of each DAgger refit over the aggregate
+    "bc_freeze_normalize": False,  # keep VecNormalize's statistics at the clone's through RL (and on resume)
 }
 RUN_KEYS: dict[str, Any] = {**ZOO_KEYS, **PROJECT_KEYS}
 # rl_zoo3 keys that dp-gym train does not implement (refused by name rather than ignored)

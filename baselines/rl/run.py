@@ -128,7 +128,7 @@ def train(
     import torch
 
     from baselines.rl.callbacks import RunCallback, save_model  # optional: the rl extra (stable_baselines3)
-    from baselines.rl.clone import clone_start  # optional: the rl extra (stable_baselines3)
+    from baselines.rl.clone import clone_start, freeze_normalization  # optional: the rl extra (stable_baselines3)
 
     if isinstance(torch_threads, bool) or not isinstance(torch_threads, int) or torch_threads < 1:
         raise ConfigError(f"torch_threads must be a positive integer, got {torch_threads!r}")
@@ -166,6 +166,7 @@ def train(
                     **algo_kwargs(algo, hp))
         if hp.get("bc_teacher", "none") != "none":  # runs from before the key have none
             clone_start(model, env, hp, run, progress=progress_bar)
+    freeze_normalization(env, hp)  # bc_freeze_normalize: the clone's statistics through RL, also on resume
     remaining = int(hp["n_timesteps"]) - int(model.num_timesteps)
     cb = RunCallback(run, env_id, hp, algo, t0, on_eval)
     if remaining > 0:
