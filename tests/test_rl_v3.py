@@ -263,7 +263,7 @@ def test_eval_scenarios_checked() -> None:
 V3_RECIPES = {"ppo_v3_pure": "ppo", "ppo_v3_residual_reference": "ppo", "ppo_v3_residual_extended": "ppo",
               "recurrentppo_v3_raw": "recurrentppo", "sac_v3_residual_extended": "sac", "ppo_v3_pure_bc": "ppo",
               "ppo_v3_residual_extended_sde": "ppo", "ppo_v3_residual_extended_log": "ppo", "ppo_v3_pure_dagger": "ppo",
-              "ppo_v3_pure_dagger_ref": "ppo"}
+              "ppo_v3_pure_dagger_ref": "ppo", "ppo_v3_pure_dagger_ref_frozen": "ppo"}
 
 
 def test_v3_recipes_equal_step_budgets() -> None:
@@ -283,6 +283,9 @@ def test_v3_recipes_equal_step_budgets() -> None:
     # the eighth session's recipe differs from ppo_v3_pure_dagger in the feature set alone (no raw fix)
     diff = {k for k in hps["ppo_v3_pure_dagger"] if hps["ppo_v3_pure_dagger"][k] != hps["ppo_v3_pure_dagger_ref"][k]}
     assert diff == {"features"} and hps["ppo_v3_pure_dagger_ref"]["features"] == "reference"
+    diff = {k for k in hps["ppo_v3_pure_dagger_ref"]
+            if hps["ppo_v3_pure_dagger_ref"][k] != hps["ppo_v3_pure_dagger_ref_frozen"][k]}
+    assert diff == {"bc_freeze_normalize"} and hps["ppo_v3_pure_dagger_ref_frozen"]["bc_freeze_normalize"] is True
 
 
 @pytest.mark.parametrize("name", ["ppo_v3_residual_extended", "sac_v3_residual_extended"])
