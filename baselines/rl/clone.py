@@ -37,8 +37,9 @@ Resuming a run never re-clones.
 
 ``bc_freeze_normalize`` (default false): after the cloned start, VecNormalize's observation and return statistics
 stay those the clone was fitted with, through RL and on resume (:func:`freeze_normalization`). Without it they
-keep moving under PPO: in a seventh/eighth-session run the standard deviation of the heading-error feature grew
-1.8x over 2 M PPO env steps, which scales the input the network's heading law was fitted on (``docs/rl.md``).
+keep moving under PPO: in an eighth-session run the standard deviation of the heading-error feature grew 1.8x over
+2 M PPO env steps, which scales the input the network's heading law was fitted on (``docs/rl.md``: frozen, a probe
+kept the clone's score for 2 M steps, not beyond).
 """
 
 from __future__ import annotations

@@ -5,7 +5,8 @@
 # statistics kept at those the clone was fitted with through PPO (baselines/rl/clone.py). In a paired probe on the
 # clone of ppo_v3_pure_dagger_ref seed 0 (docs/rl.md, "Eighth session"), 2.1 M PPO env steps kept the in-training
 # v2 score at 111.8 with the statistics frozen and took it to 34.7 (a loss of position in the box test) with them
-# moving. Not yet run at its budget (eighth session).
+# moving; frozen, it still fell to 82.8 at 4 M and -100.3 at 6 M env steps (PPO's own training return falling):
+# freezing delays the decay, it does not stop it. Not yet run at its budget (eighth session).
 # Resumable: dp-gym train --resume RUN (the cloned start is not repeated). Study commands: docs/rl.md, "RL v3".
 default:
   n_timesteps: 20000000
